@@ -1,0 +1,363 @@
+"""The ``Scenario`` dataclass tree (DESIGN.md "Conventions").
+
+One tree covers every rate, latency and parameter; defaults are the paper's
+values. It loads with pydrake's ``yaml_load_typed`` and accepts ``--set
+a.b=c`` overlays. Any wrong key, type or value raises ``ScenarioError`` naming
+the file (or overlay), the key and the value.
+
+No ``from __future__ import annotations`` here: ``yaml_load_typed`` needs
+real types in the dataclass fields.
+"""
+
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+ROUTES = ("LIBR", "PROF", "ATHL")
+CROWDS = ("low", "high")
+DRIVERS = ("manual", "autonomous")
+LATENCY_KINDS = ("fixed", "normal", "measured")
+BUSY_POLICIES = ("skip", "pipeline")
+LIGHTINGS = ("", "sunny", "cloudy", "late_afternoon", "training")
+ORACLES = ("road", "location")
+
+
+class ScenarioError(ValueError):
+    """A scenario file or overlay has a wrong key, type or value."""
+
+
+@dataclass
+class Latency:
+    """Module latency (DESIGN.md "Timing model").
+
+    ``fixed``: ``mean`` seconds. ``normal``: N(mean, std) clipped at ``min``.
+    ``measured``: the wall time of the compute times ``scale``; ``mean`` is
+    then only the nominal value used for static ``after:`` offsets.
+    """
+
+    kind: str = "fixed"
+    mean: float = 0.0
+    std: float = 0.0
+    min: float = 0.0
+    scale: float = 1.0
+
+
+@dataclass
+class Timing:
+    """When a TimedModule runs: periodic (``period``, ``offset``) or ``after``."""
+
+    period: float = 0.0
+    offset: float = 0.0
+    after: str = ""
+    latency: Latency = field(default_factory=Latency)
+    busy_policy: str = "skip"
+    # Pipeline only: results allowed in flight at once.
+    max_in_flight: int = 1
+    # Publish/subscribe hop added to derived ``after:`` offsets; a zero hop
+    # would make the consumer read the pre-release value (Drake semantics).
+    transport_delay: float = 0.001
+    # Variable latencies are released on this tick.
+    release_tick: float = 0.001
+
+
+def periodic(hz: float, latency: float = 0.0, offset: float = 0.0) -> Timing:
+    """A periodic ``Timing`` at ``hz`` with a fixed latency."""
+    return Timing(period=1.0 / hz, offset=offset, latency=Latency(mean=latency))
+
+
+@dataclass
+class CameraConfig:
+    """Front camera, 320x240, 60 deg lens, 30 Hz (§3.2.1, §4)."""
+
+    enabled: bool = True
+    width: int = 320
+    height: int = 240
+    fov_deg: float = 60.0
+    timing: Timing = field(default_factory=lambda: periodic(30.0))
+
+
+@dataclass
+class LrfConfig:
+    """Hokuyo UTM-30LX class LRF: 270 deg, 1081 beams, 30 m, 20 Hz (§3.2.2, §4)."""
+
+    enabled: bool = True
+    fov_deg: float = 270.0
+    num_beams: int = 1081
+    range_min: float = 0.1
+    range_max: float = 30.0
+    range_noise_std: float = 0.01
+    dropout_prob: float = 0.002
+    timing: Timing = field(default_factory=lambda: periodic(20.0))
+
+
+@dataclass
+class ImuConfig:
+    """Compass + gyro at 50 Hz (§3, MicroStrain 3DM-GX2 class)."""
+
+    heading_noise_std: float = math.radians(0.5)
+    heading_bias: float = math.radians(1.0)
+    gyro_noise_std: float = math.radians(0.2)
+    gyro_bias: float = math.radians(0.05)
+    accel_noise_std: float = 0.05
+    timing: Timing = field(default_factory=lambda: periodic(50.0))
+
+
+@dataclass
+class EncoderConfig:
+    """Quadrature wheel encoders, cumulative ticks (§3.1)."""
+
+    ticks_per_rev: int = 4096
+    slip_std: float = 0.01
+
+
+@dataclass
+class DriveConfig:
+    """Wheelchair base and motors (§3.2, §4: 0.89 m/s max, battery-limited)."""
+
+    mass: float = 150.0
+    yaw_inertia: float = 12.0
+    wheel_radius: float = 0.17
+    half_track: float = 0.26
+    motor_time_constant: float = 0.25
+    max_wheel_accel: float = 1.0
+    max_wheel_force: float = 400.0
+    top_speed_full: float = 0.89
+    # Top speed at an empty battery, as a fraction of ``top_speed_full``.
+    top_speed_empty_fraction: float = 0.7
+    battery_initial: float = 1.0
+    # Fraction of charge used per metre driven.
+    battery_drain_per_m: float = 2.0e-4
+    lateral_damping: float = 1.5e4
+    rolling_resistance: float = 0.015
+    wheel_slip_std: float = 0.0
+
+
+@dataclass
+class StationConfig:
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    lrf: LrfConfig = field(default_factory=LrfConfig)
+    imu: ImuConfig = field(default_factory=ImuConfig)
+    encoders: EncoderConfig = field(default_factory=EncoderConfig)
+    drive: DriveConfig = field(default_factory=DriveConfig)
+
+
+@dataclass
+class ManualDriverConfig:
+    """Route-following driver standing in for the human driver of §4."""
+
+    lookahead_m: float = 2.5
+    cruise_speed: float = 0.8
+    # Lateral offset from the road centre the driver keeps (§4.1 shifted runs).
+    lateral_offset_m: float = 0.0
+    timing: Timing = field(default_factory=lambda: periodic(20.0))
+
+
+@dataclass
+class CrowdConfig:
+    """Pedestrians and service vehicles (Table I densities, DESIGN.md "World")."""
+
+    # People per metre of road; 0 or negative takes the Table I value.
+    density_per_m: float = -1.0
+    pool_size: int = 40
+    vehicle_pool_size: int = 2
+    spawn_radius_m: float = 30.0
+    walking_speed_mean: float = 1.3
+    walking_speed_std: float = 0.2
+    # People start stepping aside this close to the robot (late on purpose).
+    reaction_distance_m: float = 2.5
+    update_period: float = 1.0 / 30.0
+
+
+@dataclass
+class WorldConfig:
+    campus: str = "models/campus/campus.yaml"
+    # Empty takes the route's Table I lighting.
+    lighting: str = ""
+
+
+@dataclass
+class SimConfig:
+    integrator: str = "runge_kutta3"
+    max_step: float = 0.01
+    accuracy: float = 1e-3
+    collision_period: float = 0.05
+    ground_truth_period: float = 1.0 / 30.0
+
+
+@dataclass
+class Scenario:
+    """Everything a run needs. Defaults are the paper's values."""
+
+    random_seed: int = 0
+    route: str = "ATHL"
+    crowd: str = "low"
+    driver: str = "manual"
+    # Stop after this many sim seconds; 0 runs until the finish (or timeout).
+    duration: float = 0.0
+    # Give up after route length / speed x this factor.
+    timeout_factor: float = 3.0
+    oracles: list[str] = field(default_factory=list)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    station: StationConfig = field(default_factory=StationConfig)
+    manual_driver: ManualDriverConfig = field(default_factory=ManualDriverConfig)
+    crowd_model: CrowdConfig = field(default_factory=CrowdConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+
+
+def _wrap_yaml_error(source: str, err: Exception) -> ScenarioError:
+    return ScenarioError(f"{source}: {err}")
+
+
+def load_scenario(path: str | Path | None = None, overlays: list[str] | None = None) -> Scenario:
+    """Load a scenario file (or the defaults) and apply ``a.b=c`` overlays."""
+    scenario = Scenario()
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise ScenarioError(f"{path}: scenario file not found")
+        text = path.read_text()
+        _check_yaml_syntax(str(path), text)
+        try:
+            scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+        except (RuntimeError, ValueError, TypeError, AssertionError) as err:
+            raise _wrap_yaml_error(str(path), err) from None
+        validate(scenario, str(path))
+    for item in overlays or []:
+        scenario = apply_overlay(scenario, item)
+    return scenario
+
+
+def _check_yaml_syntax(source: str, text: str) -> None:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ScenarioError(f"{source}: malformed YAML: {err}") from None
+    if data is not None and not isinstance(data, dict):
+        raise ScenarioError(f"{source}: top level must be a mapping, got {type(data).__name__}")
+    _check_keys(source, data or {}, [])
+
+
+def _check_keys(source: str, data: dict, prefix: list[str]) -> None:
+    """Name the full dotted path of any unknown key before Drake's loader runs."""
+    for k, v in data.items():
+        path = prefix + [str(k)]
+        _check_key_path(source, path)
+        if isinstance(v, dict):
+            _check_keys(source, v, path)
+
+
+def apply_overlay(scenario: Scenario, item: str) -> Scenario:
+    """Apply one ``--set a.b=c`` overlay; ``c`` is parsed as YAML."""
+    source = f"--set {item}"
+    if "=" not in item:
+        raise ScenarioError(f"{source}: expected key=value")
+    key, raw = item.split("=", 1)
+    parts = [p for p in key.strip().split(".") if p]
+    if not parts:
+        raise ScenarioError(f"{source}: empty key")
+    _check_key_path(source, parts)
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as err:
+        raise ScenarioError(f"{source}: value {raw!r} is not valid YAML: {err}") from None
+    nested: object = value
+    for p in reversed(parts):
+        nested = {p: nested}
+    text = yaml.safe_dump(nested)
+    try:
+        out = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+    except (RuntimeError, ValueError, TypeError, AssertionError) as err:
+        raise ScenarioError(f"{source}: key {key!r} value {raw!r}: {err}") from None
+    validate(out, source)
+    return out
+
+
+def _check_key_path(source: str, parts: list[str]) -> None:
+    cls: object = Scenario
+    for i, p in enumerate(parts):
+        if not dataclasses.is_dataclass(cls):
+            raise ScenarioError(f"{source}: key {'.'.join(parts[:i])!r} has no field {p!r}")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        if p not in fields:
+            raise ScenarioError(
+                f"{source}: unknown key {'.'.join(parts[: i + 1])!r}; "
+                f"valid keys here: {', '.join(sorted(fields))}"
+            )
+        default = getattr(cls(), p) if isinstance(cls, type) else None
+        cls = type(default) if dataclasses.is_dataclass(default) else None
+
+
+def _iter_timings(obj: object, prefix: str):
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        name = f"{prefix}{f.name}"
+        if isinstance(v, Timing):
+            yield name, v
+        elif dataclasses.is_dataclass(v):
+            yield from _iter_timings(v, name + ".")
+
+
+def validate(s: Scenario, source: str) -> None:
+    """Check values; raise ``ScenarioError`` naming source, key and value."""
+
+    def bad(key: str, value: object, why: str) -> ScenarioError:
+        return ScenarioError(f"{source}: {key} = {value!r}: {why}")
+
+    if s.route not in ROUTES:
+        raise bad("route", s.route, f"unknown route; valid routes: {', '.join(ROUTES)}")
+    if s.crowd not in CROWDS:
+        raise bad("crowd", s.crowd, f"must be one of {', '.join(CROWDS)}")
+    if s.driver not in DRIVERS:
+        raise bad("driver", s.driver, f"must be one of {', '.join(DRIVERS)}")
+    if s.duration < 0 or not math.isfinite(s.duration):
+        raise bad("duration", s.duration, "must be a finite number >= 0")
+    if s.timeout_factor <= 0:
+        raise bad("timeout_factor", s.timeout_factor, "must be > 0")
+    for o in s.oracles:
+        if o not in ORACLES:
+            raise bad("oracles", o, f"unknown oracle; valid: {', '.join(ORACLES)}")
+    if s.world.lighting not in LIGHTINGS:
+        raise bad("world.lighting", s.world.lighting, f"must be one of {LIGHTINGS}")
+    for key, t in _iter_timings(s, ""):
+        if not t.after and not (t.period > 0 and math.isfinite(t.period)):
+            raise bad(f"{key}.period", t.period, "must be > 0 (or set `after`)")
+        if t.offset < 0:
+            raise bad(f"{key}.offset", t.offset, "must be >= 0")
+        if t.latency.kind not in LATENCY_KINDS:
+            raise bad(f"{key}.latency.kind", t.latency.kind, f"must be one of {LATENCY_KINDS}")
+        if t.latency.mean < 0 or t.latency.std < 0 or t.latency.min < 0:
+            raise bad(f"{key}.latency", t.latency, "mean, std and min must be >= 0")
+        if t.busy_policy not in BUSY_POLICIES:
+            raise bad(f"{key}.busy_policy", t.busy_policy, f"must be one of {BUSY_POLICIES}")
+        if t.max_in_flight < 1:
+            raise bad(f"{key}.max_in_flight", t.max_in_flight, "must be >= 1")
+        if t.transport_delay < 0:
+            raise bad(f"{key}.transport_delay", t.transport_delay, "must be >= 0")
+        if t.release_tick <= 0:
+            raise bad(f"{key}.release_tick", t.release_tick, "must be > 0")
+    cam = s.station.camera
+    if cam.width < 2 or cam.height < 2:
+        raise bad("station.camera.width/height", (cam.width, cam.height), "must be >= 2")
+    if not 1.0 < cam.fov_deg < 170.0:
+        raise bad("station.camera.fov_deg", cam.fov_deg, "must be in (1, 170)")
+    lrf = s.station.lrf
+    if lrf.num_beams < 2:
+        raise bad("station.lrf.num_beams", lrf.num_beams, "must be >= 2")
+    if not 0 < lrf.range_min < lrf.range_max:
+        raise bad("station.lrf.range_min", lrf.range_min, "need 0 < range_min < range_max")
+    d = s.station.drive
+    for name in ("mass", "yaw_inertia", "wheel_radius", "half_track", "motor_time_constant",
+                 "max_wheel_accel", "max_wheel_force", "top_speed_full"):
+        if getattr(d, name) <= 0:
+            raise bad(f"station.drive.{name}", getattr(d, name), "must be > 0")
+    if not 0 <= d.battery_initial <= 1:
+        raise bad("station.drive.battery_initial", d.battery_initial, "must be in [0, 1]")
+    if s.crowd_model.pool_size < 0:
+        raise bad("crowd_model.pool_size", s.crowd_model.pool_size, "must be >= 0")
+    if s.sim.max_step <= 0:
+        raise bad("sim.max_step", s.sim.max_step, "must be > 0")

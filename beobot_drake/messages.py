@@ -1,0 +1,110 @@
+"""Station <-> brain messages (DESIGN.md "Station and brain ports").
+
+Small frozen dataclasses carried in ``Value[object]`` ports. ``stamp`` is
+always the acquisition time of the sensor data the value comes from, not the
+time it was published (§3.1 odometry offset, §3.2.1 forward projection both
+rely on it). Messages never hold histories: Drake deep-copies abstract state on
+every event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+IMAGE_HEIGHT = 240
+IMAGE_WIDTH = 320
+
+
+@dataclass(frozen=True)
+class Image:
+    """Camera frame: ``rgb`` is uint8 (240, 320, 3) (§4: 320x240 camera)."""
+
+    stamp: float
+    rgb: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class LaserScan:
+    """Planar laser scan, REP-103 angles (counter-clockwise from x forward)."""
+
+    stamp: float
+    angle_min: float
+    angle_increment: float
+    ranges: np.ndarray = field(repr=False)
+    range_min: float
+    range_max: float
+
+    def angles(self) -> np.ndarray:
+        """Beam angles in radians, one per range."""
+        return self.angle_min + self.angle_increment * np.arange(len(self.ranges))
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    """Compass heading (rad, yaw CCW from world x), gyro yaw rate, accel (3,)."""
+
+    stamp: float
+    heading: float
+    yaw_rate: float
+    accel: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class EncoderReading:
+    """Cumulative wheel encoder ticks, read when the consumer runs (§3.1)."""
+
+    stamp: float
+    left_ticks: int
+    right_ticks: int
+
+
+@dataclass(frozen=True)
+class MotorCommand:
+    """Body-frame forward speed (m/s) and yaw rate (rad/s)."""
+
+    stamp: float
+    v: float
+    omega: float
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Sim-only robot pose and velocity, for evaluation; never wired to the brain."""
+
+    stamp: float
+    x: float
+    y: float
+    yaw: float
+    v: float
+    omega: float
+
+
+@dataclass(frozen=True)
+class Stamped:
+    """A brain-internal value with its lineage.
+
+    ``sources`` maps each station source port (``camera_image``,
+    ``laser_scan``, ...) to the acquisition time of the newest sample of that
+    source that contributed to ``value``. The timing analysis computes the
+    end-to-end chains (camera -> motor, LRF -> motor) from it.
+    """
+
+    value: Any
+    stamp: float
+    sources: tuple[tuple[str, float], ...] = ()
+
+    def source_dict(self) -> dict[str, float]:
+        return dict(self.sources)
+
+
+def merge_sources(*lineages: dict[str, float]) -> dict[str, float]:
+    """Per source, keep the newest acquisition time among ``lineages``."""
+    out: dict[str, float] = {}
+    for lin in lineages:
+        for k, t in lin.items():
+            if k not in out or t > out[k]:
+                out[k] = t
+    return out
