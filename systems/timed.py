@@ -1,0 +1,225 @@
+"""TimedModule: a LeafSystem that runs on a declared trigger with a latency.
+
+DESIGN.md "Timing model". At trigger time t the module reads its inputs,
+computes, and queues ``(t + latency, value)``; the value appears on its output
+at the release time, stamped with the acquisition time of the source data it
+came from. This is what makes the paper's multi-rate timelines (Figs. 5, 10,
+12, 14; e.g. landmark matching at 0.33 Hz with a 3 s latency, §3.1) run in one
+simulator.
+
+.. pydrake_system::
+
+    name: TimedModule
+    input_ports:
+    - (declared by the subclass)
+    output_ports:
+    - <output_name>
+
+Busy policies: ``skip`` drops a trigger while a result is still in flight;
+``pipeline`` keeps up to ``max_in_flight`` results in flight and releases them
+in trigger order (FIFO). Fixed latencies release on a periodic event at
+``offset + latency``; variable ones (``normal``, ``measured``) are quantized up
+to ``release_tick`` and released on that tick. A zero latency publishes inside
+the trigger handler.
+
+All handlers of one dispatch share one ``state`` (pydrake semantics), so they
+read and write ``state``, never the context's state.
+"""
+
+import math
+import time
+import zlib
+
+import numpy as np
+from pydrake.common.value import AbstractValue, Value
+from pydrake.systems.framework import EventStatus, InputPort, LeafSystem
+
+from beobot_drake.config import Timing
+from beobot_drake.messages import Stamped, merge_sources
+from beobot_drake.timing_trace import TimingTrace, TraceRow
+
+_EPS = 1e-9
+
+
+def _due(release_t: float, t: float) -> bool:
+    return release_t <= t + _EPS * max(1.0, abs(t))
+
+
+class TimedModule(LeafSystem):
+    """Base class; subclasses declare inputs and implement ``compute``."""
+
+    def __init__(self, *, name: str, timing: Timing, subsystem: str, output_name: str,
+                 model_value: object = None, stamped_output: bool = True,
+                 trace: TimingTrace | None = None, seed: int = 0) -> None:
+        super().__init__()
+        if not timing.period > 0:
+            raise ValueError(f"TimedModule {name!r}: period {timing.period!r} must be > 0 "
+                             "(resolve `after:` with beobot_drake.schedule first)")
+        self.set_name(name)
+        self.timing = timing
+        self.subsystem = subsystem
+        self.output_name = output_name
+        self._stamped = stamped_output
+        self._trace = trace
+        self._seed = (int(seed), zlib.crc32(name.encode()))
+        self._inputs: list[tuple[str, InputPort]] = []
+        self._rng: np.random.Generator | None = None
+        self._seq_now = 0
+        self.memory: object = None
+
+        initial = Stamped(model_value, math.nan) if stamped_output else model_value
+        self._out = self.DeclareAbstractState(Value[object](initial))
+        # (next seq, in-flight entries): entry = (release_t, seq, output value).
+        self._queue = self.DeclareAbstractState(Value[object]((0, ())))
+        self._mem = self.DeclareAbstractState(Value[object](self.initial_memory()))
+        self.DeclareStateOutputPort(output_name, self._out)
+
+        lat = timing.latency
+        self._fixed = lat.kind == "fixed"
+        # Declared before the trigger so a coincident release frees the module first.
+        if self._fixed and lat.mean > 0:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                timing.period, timing.offset + lat.mean, self._on_release)
+        elif not self._fixed:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(timing.release_tick, 0.0,
+                                                        self._on_release)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(timing.period, timing.offset,
+                                                    self._on_trigger)
+
+    # ---- subclass API -------------------------------------------------------
+    def DeclareTimedAbstractInput(self, name: str, model_value: object = None) -> InputPort:
+        """An abstract input read at trigger time; ``model_value`` may be an AbstractValue."""
+        model = model_value if isinstance(model_value, AbstractValue) else Value[object](
+            model_value)
+        port = self.DeclareAbstractInputPort(name, model)
+        self._inputs.append((name, port))
+        return port
+
+    def DeclareTimedVectorInput(self, name: str, size: int) -> InputPort:
+        """A vector input read at trigger time (passed to ``compute`` as an ndarray)."""
+        port = self.DeclareVectorInputPort(name, size)
+        self._inputs.append((name, port))
+        return port
+
+    def initial_memory(self) -> object:
+        """Per-module memory kept in abstract state between triggers (keep it small)."""
+        return None
+
+    def compute(self, t: float, inputs: dict[str, object]) -> object:
+        """Return the value to publish after the latency, or None for nothing."""
+        raise NotImplementedError(f"{type(self).__name__} must implement the abstract compute()")
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """A generator for this trigger, derived from (seed, module name, trigger seq).
+
+        Deriving it from the trigger counter in state keeps runs reproducible
+        however often outputs are evaluated.
+        """
+        if self._rng is None:
+            self._rng = np.random.default_rng((*self._seed, self._seq_now))
+        return self._rng
+
+    # ---- event handlers -----------------------------------------------------
+    def _release_due(self, t: float, state) -> tuple[int, tuple]:
+        seq, queue = state.get_abstract_state(self._queue).get_value()
+        n = 0
+        while n < len(queue) and _due(queue[n][0], t):
+            n += 1
+        if n:
+            for _, s, _ in queue[:n]:
+                if self._trace is not None:
+                    self._trace.release(self.get_name(), s, t)
+            state.get_mutable_abstract_state(self._out).set_value(queue[n - 1][2])
+            queue = queue[n:]
+            state.get_mutable_abstract_state(self._queue).set_value((seq, queue))
+        return seq, queue
+
+    def _on_release(self, context, state) -> EventStatus:
+        self._release_due(context.get_time(), state)
+        return EventStatus.Succeeded()
+
+    def _read_inputs(self, context) -> tuple[dict[str, object], dict[str, float], dict]:
+        values: dict[str, object] = {}
+        stamps: dict[str, float] = {}
+        lineage: dict[str, float] = {}
+        for name, port in self._inputs:
+            if not port.HasValue(context):
+                values[name] = None
+                continue
+            v = port.Eval(context)
+            if isinstance(v, Stamped):
+                if math.isfinite(v.stamp):
+                    stamps[name] = v.stamp
+                    lineage = merge_sources(lineage, v.source_dict())
+                v = v.value
+            else:
+                stamp = getattr(v, "stamp", None)
+                if isinstance(stamp, float) and math.isfinite(stamp):
+                    stamps[name] = stamp
+                    lineage = merge_sources(lineage, {name: stamp})
+            values[name] = v
+        return values, stamps, lineage
+
+    def _latency(self, wall: float) -> float:
+        lat = self.timing.latency
+        if lat.kind == "fixed":
+            return lat.mean
+        if lat.kind == "normal":
+            return max(lat.min, float(self.rng.normal(lat.mean, lat.std)))
+        return wall * lat.scale
+
+    def _on_trigger(self, context, state) -> EventStatus:
+        t = context.get_time()
+        seq, queue = self._release_due(t, state)
+        name = self.get_name()
+        row = TraceRow(module=name, subsystem=self.subsystem, output=self.output_name,
+                       seq=seq, trigger_t=t, status="pending")
+        busy = len(queue) >= (self.timing.max_in_flight
+                              if self.timing.busy_policy == "pipeline" else 1)
+        if busy:
+            row.status = "dropped"
+            state.get_mutable_abstract_state(self._queue).set_value((seq + 1, queue))
+            if self._trace is not None:
+                self._trace.trigger(row)
+            return EventStatus.Succeeded()
+
+        values, row.inputs, lineage = self._read_inputs(context)
+        self._seq_now, self._rng = seq, None
+        self.memory = state.get_abstract_state(self._mem).get_value()
+        start = time.perf_counter()
+        result = self.compute(t, values)
+        row.wall_s = time.perf_counter() - start
+        state.get_mutable_abstract_state(self._mem).set_value(self.memory)
+
+        if result is None:
+            row.status = "none"
+            state.get_mutable_abstract_state(self._queue).set_value((seq + 1, queue))
+            if self._trace is not None:
+                self._trace.trigger(row)
+            return EventStatus.Succeeded()
+
+        row.sources = lineage or {self.output_name: t}
+        if self._stamped:
+            stamp = getattr(result, "stamp", None)
+            if not isinstance(stamp, float):
+                stamp = max(row.sources.values())
+            result = Stamped(result, stamp, tuple(sorted(row.sources.items())))
+        latency = self._latency(row.wall_s)
+        release_t = t + latency
+        if not self._fixed:
+            tick = self.timing.release_tick
+            release_t = math.ceil(release_t / tick - _EPS) * tick
+        if queue:
+            release_t = max(release_t, queue[-1][0])  # FIFO: a pipeline keeps its order
+        row.latency_s = release_t - t
+        if self._trace is not None:
+            self._trace.trigger(row)
+        if _due(release_t, t):
+            state.get_mutable_abstract_state(self._out).set_value(result)
+            if self._trace is not None:
+                self._trace.release(name, seq, t)
+        else:
+            queue = queue + ((release_t, seq, result),)
+        state.get_mutable_abstract_state(self._queue).set_value((seq + 1, queue))
+        return EventStatus.Succeeded()
