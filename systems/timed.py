@@ -184,10 +184,11 @@ class TimedModule(LeafSystem):
                 self._trace.trigger(row)
             return EventStatus.Succeeded()
 
+        # Wall time includes reading inputs: for the camera that is the render.
+        start = time.perf_counter()
         values, row.inputs, lineage = self._read_inputs(context)
         self._seq_now, self._rng = seq, None
         self.memory = state.get_abstract_state(self._mem).get_value()
-        start = time.perf_counter()
         result = self.compute(t, values)
         row.wall_s = time.perf_counter() - start
         state.get_mutable_abstract_state(self._mem).set_value(self.memory)

@@ -1,0 +1,62 @@
+"""ManualDriver: the route-following stand-in for the human driver (§4).
+
+.. pydrake_system::
+
+    name: ManualDriver
+    input_ports:
+    - ground_truth
+    - laser_scan
+    output_ports:
+    - motor_command
+
+Runs at 20 Hz (the motor command rate of DESIGN.md's port table). It reads
+the true pose, as a human driver knows where they are, and the laser scan, to
+wait for people in its way; the algorithm is
+``beobot_drake.driver.route_follower``.
+"""
+
+import numpy as np
+
+from beobot_drake.config import ManualDriverConfig, Timing
+from beobot_drake.driver.route_follower import Polyline, RouteFollower
+from beobot_drake.messages import MotorCommand
+from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_trace import TimingTrace
+
+
+class ManualDriver(TimedModule):
+    def __init__(self, *, route: Polyline, config: ManualDriverConfig, timing: Timing,
+                 max_speed: float, lrf_mount_x: float, trace: TimingTrace | None = None,
+                 seed: int = 0) -> None:
+        self._follower = RouteFollower(route, config, max_speed)
+        self._lrf_x = lrf_mount_x
+        super().__init__(name="manual_driver", timing=timing, subsystem="driver",
+                         output_name="motor_command", model_value=MotorCommand(0.0, 0.0, 0.0),
+                         stamped_output=False, trace=trace, seed=seed)
+        self.DeclareTimedAbstractInput("ground_truth")
+        self.DeclareTimedAbstractInput("laser_scan")
+
+    def initial_memory(self) -> tuple[float | None, bool]:
+        """(arc length along the route, finished)."""
+        return (None, False)
+
+    def compute(self, t: float, inputs: dict) -> MotorCommand:
+        gt = inputs["ground_truth"]
+        s_hint, finished = self.memory
+        if finished:
+            return MotorCommand(gt.stamp, 0.0, 0.0)
+        scan = inputs["laser_scan"]
+        points = None
+        if scan is not None:
+            ok = np.isfinite(scan.ranges)
+            ang = scan.angles()[ok]
+            r = scan.ranges[ok]
+            points = np.c_[self._lrf_x + r * np.cos(ang), r * np.sin(ang)]
+        d = self._follower.decide(gt.x, gt.y, gt.yaw, s_hint, points)
+        self.memory = (d.s, d.finished)
+        return MotorCommand(gt.stamp, d.v, d.omega)
+
+    def progress(self, context) -> tuple[float, bool]:
+        """(route arc length reached, finished) from this system's context."""
+        s, finished = context.get_abstract_state(self._mem).get_value()
+        return (s or 0.0, finished)
