@@ -1,0 +1,93 @@
+"""``beobot``: simulate, show the schedule, analyze timing.
+
+Subcommands:
+- ``simulate``: the multi-rate diagram closed loop on the built-in campus;
+- ``schedule``: the static schedule of a scenario as a table;
+- ``timing``: data age, end-to-end chains and timeline charts from a trace.
+"""
+
+import argparse
+import json
+import sys
+
+from beobot_drake.config import CROWDS, DRIVERS, Scenario, ScenarioError, load_scenario
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", help="scenario YAML (defaults: the paper's values)")
+    p.add_argument("--set", dest="overlays", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one scenario value, e.g. --set station.lrf.timing.period=0.1")
+
+
+def _scenario_from(args: argparse.Namespace) -> Scenario:
+    overlays = list(args.overlays)
+    for key in ("route", "crowd", "driver", "duration", "seed", "oracle"):
+        value = getattr(args, key, None)
+        if value is None:
+            continue
+        if key == "seed":
+            overlays.append(f"random_seed={value}")
+        elif key == "oracle":
+            overlays.append(f"oracles=[{value}]")
+        else:
+            overlays.append(f"{key}={value}")
+    return load_scenario(args.scenario, overlays)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="beobot", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="simulate a route closed loop")
+    _add_scenario_args(sim)
+    sim.add_argument("--route", help="LIBR, PROF or ATHL (default ATHL)")
+    sim.add_argument("--crowd", choices=CROWDS)
+    sim.add_argument("--driver", choices=DRIVERS)
+    sim.add_argument("--duration", type=float, help="stop after this many sim seconds")
+    sim.add_argument("--seed", type=int)
+    sim.add_argument("--oracle", help="comma-separated oracle modes (road,location)")
+    sim.add_argument("--out", default="out", help="output directory (default out/)")
+    sim.add_argument("--json", action="store_true", help="print the summary as JSON last")
+    sim.add_argument("--meshcat", action="store_true", help="live Meshcat view on localhost")
+    sim.add_argument("--record", metavar="HTML", help="write a static Meshcat HTML replay")
+    sim.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    sch = sub.add_parser("schedule", help="print the static schedule")
+    _add_scenario_args(sch)
+    sch.add_argument("--driver", choices=DRIVERS)
+
+    tim = sub.add_parser("timing", help="analyze a timing trace", add_help=False)
+    tim.add_argument("rest", nargs=argparse.REMAINDER)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["timing"]:
+        from beobot_drake.analysis.timing_report import timing_main
+
+        return timing_main(argv[1:])
+    args = _build_parser().parse_args(argv)
+    try:
+        scenario = _scenario_from(args)
+        if args.command == "schedule":
+            from beobot_drake.module_table import scenario_schedule
+            from beobot_drake.schedule import format_schedule
+
+            print(format_schedule(list(scenario_schedule(scenario).values())))
+            return 0
+        from beobot_drake.simulate_job import SimulateOptions, simulate
+
+        summary = simulate(scenario, SimulateOptions(
+            out=args.out, meshcat=args.meshcat, record=args.record,
+            progress=not args.no_progress))
+    except (ScenarioError, ValueError) as err:
+        print(f"beobot: error: {err}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(summary, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
