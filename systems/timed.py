@@ -200,7 +200,9 @@ class TimedModule(LeafSystem):
                 self._trace.trigger(row)
             return EventStatus.Succeeded()
 
-        row.sources = lineage or {self.output_name: t}
+        # Station modules are the sources: their data is acquired at t.
+        row.sources = ({self.output_name: t} if self.subsystem == "station"
+                       else lineage or {self.output_name: t})
         if self._stamped:
             stamp = getattr(result, "stamp", None)
             if not isinstance(stamp, float):
