@@ -22,6 +22,10 @@ in trigger order (FIFO). Fixed latencies release on a periodic event at
 to ``release_tick`` and released on that tick. A zero latency publishes inside
 the trigger handler.
 
+Lineage: a module of subsystem ``station`` is a data source, so its output's
+lineage is ``{output_name: trigger time}``; any other module's output inherits
+the newest acquisition time per source from its inputs.
+
 All handlers of one dispatch share one ``state`` (pydrake semantics), so they
 read and write ``state``, never the context's state.
 """
