@@ -59,8 +59,8 @@ class TimingTrace:
             w = csv.writer(f)
             w.writerow(CSV_COLUMNS)
             for r in self.rows:
-                w.writerow((r.module, r.subsystem, r.output, r.seq, repr(r.trigger_t),
-                            "" if r.release_t is None else repr(r.release_t), r.status,
-                            repr(r.latency_s), repr(r.wall_s),
+                w.writerow((r.module, r.subsystem, r.output, r.seq, repr(float(r.trigger_t)),
+                            "" if r.release_t is None else repr(float(r.release_t)), r.status,
+                            repr(float(r.latency_s)), repr(float(r.wall_s)),
                             json.dumps(r.inputs, separators=(",", ":")),
                             json.dumps(r.sources, separators=(",", ":"))))

@@ -43,7 +43,7 @@ def _candidates(origin: np.ndarray, dx: np.ndarray, dy: np.ndarray, centres: np.
     inside = dist <= radii
     dist = np.where(inside, 1.0, dist)
     # Beams within asin(r / d) of the centre direction; every beam if the origin is inside.
-    cos_half = np.where(inside, -2.0, np.sqrt(np.maximum(1.0 - (radii / dist) ** 2, 0.0)))
+    cos_half = np.where(inside, -np.inf, np.sqrt(np.maximum(1.0 - (radii / dist) ** 2, 0.0)))
     cos_to_centre = (rel[:, 0:1] / dist[:, None]) * dx[None, :] + \
                     (rel[:, 1:2] / dist[:, None]) * dy[None, :]
     return np.nonzero(cos_to_centre >= cos_half[:, None] - _TINY)

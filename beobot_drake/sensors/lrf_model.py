@@ -1,0 +1,74 @@
+"""Hokuyo UTM-30LX class laser range finder model (§3.2.2, §4).
+
+The paper's LRF scans 270 degrees in 0.25 degree steps (1081 beams) out to
+30 m at 20 Hz, 0.60 m above the ground. Beam ``i`` points at
+``angle_min + i * angle_increment`` in the sensor frame, REP-103: ``angle_min
+= -fov/2`` is the rightmost beam and angles increase counter-clockwise.
+
+Readings follow REP-117: a beam with no valid return reads ``np.inf``. That
+covers no hit within ``range_max``, a random dropout (glass, black cloth,
+grazing incidence), and a measured range below ``range_min`` (the scanner
+reports an error code for too-close targets; downstream code must not treat
+it as an obstacle-free beam, but cannot place it either). The Gaussian range
+noise is applied before the validity checks, so a target right at a limit
+reads valid or invalid at random, as on the real device.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from beobot_drake.config import LrfConfig
+from beobot_drake.sensors.raycast import cast_rays
+
+
+def _check(cfg: LrfConfig) -> None:
+    checks = [
+        ("num_beams", cfg.num_beams, cfg.num_beams >= 2, ">= 2"),
+        ("fov_deg", cfg.fov_deg, 0.0 < cfg.fov_deg <= 360.0, "in (0, 360]"),
+        ("range_min", cfg.range_min, cfg.range_min >= 0.0, ">= 0"),
+        ("range_max", cfg.range_max, cfg.range_max > cfg.range_min, "> range_min"),
+        ("range_noise_std", cfg.range_noise_std, cfg.range_noise_std >= 0.0, ">= 0"),
+        ("dropout_prob", cfg.dropout_prob, 0.0 <= cfg.dropout_prob <= 1.0, "in [0, 1]"),
+    ]
+    for name, value, ok, rule in checks:
+        if not ok:
+            raise ValueError(f"scenario station.lrf.{name}: must be {rule}, got {value!r}")
+
+
+class LrfModel:
+    """Scan geometry and noise of the station LRF, built from ``LrfConfig``."""
+
+    def __init__(self, config: LrfConfig) -> None:
+        _check(config)
+        self.config = config
+        fov = math.radians(config.fov_deg)
+        self.angle_min = -0.5 * fov
+        self.angle_increment = fov / (config.num_beams - 1)
+        self.beam_angles = self.angle_min + self.angle_increment * np.arange(config.num_beams)
+
+    def true_ranges(self, origin_xy: np.ndarray, yaw: float, boxes: np.ndarray,
+                    circles: np.ndarray) -> np.ndarray:
+        """Noise-free ranges (inf where nothing within ``range_max``) from the sensor pose."""
+        return cast_rays(origin_xy, self.beam_angles + yaw, boxes, circles,
+                         self.config.range_max)
+
+    def scan(self, origin_xy: np.ndarray, yaw: float, boxes: np.ndarray, circles: np.ndarray,
+             rng: np.random.Generator) -> np.ndarray:
+        """One noisy scan: (num_beams,) ranges in metres, ``np.inf`` for no return.
+
+        ``origin_xy``/``yaw`` are the sensor's world pose; ``boxes`` (M, 5) and
+        ``circles`` (K, 3) the footprints at scan height (see ``raycast``).
+        Draws exactly ``2 * num_beams`` samples from ``rng`` per scan.
+        """
+        cfg = self.config
+        n = cfg.num_beams
+        ranges = self.true_ranges(origin_xy, yaw, boxes, circles)
+        noise = rng.normal(0.0, 1.0, n) * cfg.range_noise_std
+        dropped = rng.random(n) < cfg.dropout_prob
+        measured = ranges + noise                      # inf stays inf
+        invalid = dropped | (measured < cfg.range_min) | (measured > cfg.range_max)
+        measured[invalid] = np.inf
+        return measured
