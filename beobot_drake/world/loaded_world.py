@@ -1,0 +1,55 @@
+"""The campus a run uses: spec, topological map and footprint index, loaded once.
+
+DESIGN.md "World": one geometry source (the campus spec) feeds the renderer,
+the LRF and the ground truth; the topological map (§3.1) sits beside it as
+``topological_map.yaml``.
+"""
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from beobot_drake.config import Scenario
+from beobot_drake.world.campus_spec import Campus, load_campus
+from beobot_drake.world.footprint_index import FootprintIndex
+from beobot_drake.world.lighting import lighting_for
+from beobot_drake.world.topological_map import Route, TopologicalMap, load_topological_map
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+TOPOLOGICAL_MAP_FILE = "topological_map.yaml"
+
+
+@dataclass(frozen=True)
+class LoadedWorld:
+    campus: Campus
+    topo: TopologicalMap
+    footprints: FootprintIndex
+    campus_path: Path
+
+    def route(self, name: str) -> Route:
+        """The named route; an unknown name lists the valid ones."""
+        if name not in self.topo.routes:
+            raise ValueError(f"{self.campus_path.parent / TOPOLOGICAL_MAP_FILE}: unknown route "
+                             f"{name!r}; valid routes: {', '.join(sorted(self.topo.routes))}")
+        return self.topo.route(name)
+
+    def lighting(self, scenario: Scenario) -> str:
+        """The scenario's lighting, or the route's Table I condition."""
+        return scenario.world.lighting or lighting_for(scenario.route, scenario.crowd)
+
+
+def resolve_campus_path(path: str) -> Path:
+    """``path`` as given if it exists, else relative to the project root."""
+    p = Path(path)
+    if p.exists() or p.is_absolute():
+        return p
+    return PROJECT_ROOT / p
+
+
+@lru_cache(maxsize=4)
+def load_world(campus_path: str) -> LoadedWorld:
+    """Load the campus spec, its topological map and the footprint index."""
+    path = resolve_campus_path(campus_path)
+    campus = load_campus(path)
+    topo = load_topological_map(path.parent / TOPOLOGICAL_MAP_FILE)
+    return LoadedWorld(campus, topo, FootprintIndex.from_campus(campus), path)
