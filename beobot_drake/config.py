@@ -154,7 +154,9 @@ class ManualDriverConfig:
     cruise_speed: float = 0.8
     # Lateral offset from the road centre the driver keeps (§4.1 shifted runs).
     lateral_offset_m: float = 0.0
-    timing: Timing = field(default_factory=lambda: periodic(20.0))
+    # Runs one transport hop after each scan (20 Hz, the motor command rate);
+    # with the LRF off it falls back to a 20 Hz period (§3.2.3 last paragraph).
+    timing: Timing = field(default_factory=lambda: Timing(after="lrf"))
 
 
 @dataclass
@@ -199,6 +201,8 @@ class Scenario:
     driver: str = "manual"
     # Stop after this many sim seconds; 0 runs until the finish (or timeout).
     duration: float = 0.0
+    # Start this far along the route instead of at its start node.
+    start_offset_m: float = 0.0
     # Give up after route length / speed x this factor.
     timeout_factor: float = 3.0
     oracles: list[str] = field(default_factory=list)
@@ -316,6 +320,8 @@ def validate(s: Scenario, source: str) -> None:
         raise bad("driver", s.driver, f"must be one of {', '.join(DRIVERS)}")
     if s.duration < 0 or not math.isfinite(s.duration):
         raise bad("duration", s.duration, "must be a finite number >= 0")
+    if s.start_offset_m < 0 or not math.isfinite(s.start_offset_m):
+        raise bad("start_offset_m", s.start_offset_m, "must be a finite number >= 0")
     if s.timeout_factor <= 0:
         raise bad("timeout_factor", s.timeout_factor, "must be > 0")
     for o in s.oracles:

@@ -18,14 +18,15 @@ wait for people in its way; the algorithm is
 import numpy as np
 
 from beobot_drake.config import ManualDriverConfig, Timing
-from beobot_drake.driver.route_follower import Polyline, RouteFollower
+from beobot_drake.driver.route_follower import RouteFollower
 from beobot_drake.messages import MotorCommand
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
+from beobot_drake.world.topological_map import Route
 
 
 class ManualDriver(TimedModule):
-    def __init__(self, *, route: Polyline, config: ManualDriverConfig, timing: Timing,
+    def __init__(self, *, route: Route, config: ManualDriverConfig, timing: Timing,
                  max_speed: float, lrf_mount_x: float, trace: TimingTrace | None = None,
                  seed: int = 0) -> None:
         self._follower = RouteFollower(route, config, max_speed)
@@ -36,14 +37,13 @@ class ManualDriver(TimedModule):
         self.DeclareTimedAbstractInput("ground_truth")
         self.DeclareTimedAbstractInput("laser_scan")
 
-    def initial_memory(self) -> tuple[float | None, bool]:
+    def initial_memory(self) -> tuple[float, bool]:
         """(arc length along the route, finished)."""
-        return (None, False)
+        return (0.0, False)
 
     def compute(self, t: float, inputs: dict) -> MotorCommand:
         gt = inputs["ground_truth"]
-        s_hint, finished = self.memory
-        if finished:
+        if self.memory[1]:
             return MotorCommand(gt.stamp, 0.0, 0.0)
         scan = inputs["laser_scan"]
         points = None
@@ -52,11 +52,10 @@ class ManualDriver(TimedModule):
             ang = scan.angles()[ok]
             r = scan.ranges[ok]
             points = np.c_[self._lrf_x + r * np.cos(ang), r * np.sin(ang)]
-        d = self._follower.decide(gt.x, gt.y, gt.yaw, s_hint, points)
+        d = self._follower.decide(gt.x, gt.y, gt.yaw, points)
         self.memory = (d.s, d.finished)
         return MotorCommand(gt.stamp, d.v, d.omega)
 
     def progress(self, context) -> tuple[float, bool]:
         """(route arc length reached, finished) from this system's context."""
-        s, finished = context.get_abstract_state(self._mem).get_value()
-        return (s or 0.0, finished)
+        return context.get_abstract_state(self._mem).get_value()

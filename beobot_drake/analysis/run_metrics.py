@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beobot_drake.driver.route_follower import Polyline
+from beobot_drake.world.topological_map import Route
 
 
 @dataclass(frozen=True)
@@ -22,16 +22,13 @@ class MotionMetrics:
     progress_m: float
 
 
-def motion_metrics(log: np.ndarray, route: Polyline, sim_time: float) -> MotionMetrics:
+def motion_metrics(log: np.ndarray, route: Route, sim_time: float) -> MotionMetrics:
     """Metrics from (N, 6) samples [t, x, y, yaw, v, omega] along ``route``."""
     if len(log) < 2 or sim_time <= 0:
         return MotionMetrics(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     xy = log[:, 1:3]
     distance = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-    s_hint = None
-    lateral = np.empty(len(xy))
-    for i, p in enumerate(xy):
-        s_hint, lateral[i] = route.project(p, s_hint)
+    s, lateral, _, _ = route.project(xy)
     dev = np.abs(lateral)
     return MotionMetrics(
         distance_m=distance,
@@ -39,5 +36,5 @@ def motion_metrics(log: np.ndarray, route: Polyline, sim_time: float) -> MotionM
         max_speed_mps=float(np.max(np.abs(log[:, 4]))),
         lateral_dev_median_m=float(np.median(dev)),
         lateral_dev_p95_m=float(np.percentile(dev, 95)),
-        progress_m=float(s_hint),
+        progress_m=float(s[-1]),
     )

@@ -1,0 +1,36 @@
+"""``make bench``: run every benchmark and write one JSON file.
+
+Speed goals are checked here, not in tests (README "Standards").
+"""
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+from benchmarks import bench_sensors, bench_station, bench_timed
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--out", default="out/bench.json")
+    p.add_argument("--sim-seconds", type=float, default=60.0)
+    args = p.parse_args()
+    results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                           "platform": platform.platform()},
+               "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    for name, fn in (("timed", bench_timed.run), ("sensors", bench_sensors.run),
+                     ("station", lambda: bench_station.run(args.sim_seconds))):
+        print(f"bench {name} ...", flush=True)
+        results[name] = fn()
+        print(json.dumps(results[name], indent=2), flush=True)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

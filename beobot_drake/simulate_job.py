@@ -1,0 +1,218 @@
+"""``beobot simulate``: run a route closed loop, with progress, and write results.
+
+Builds the closed loop (diagrams/closed_loop.py), drives it in chunks so a
+progress bar can show sim time, distance, real-time factor and ETA, stops at
+the finish, at ``duration`` or at the timeout, then writes the trace, the
+schedule, the plots and ``summary.json`` (last) through a staged output
+directory.
+"""
+
+import csv
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from tqdm import tqdm
+
+from beobot_drake.analysis.run_metrics import motion_metrics
+from beobot_drake.analysis.timeline_chart import draw_timelines
+from beobot_drake.analysis.trace_io import load_trace
+from beobot_drake.analysis.trajectory_plot import plot_trajectory
+from beobot_drake.config import Scenario
+from beobot_drake.diagrams.closed_loop import BuildClosedLoop, ClosedLoop
+from beobot_drake.diagrams.robot import set_start_pose
+from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
+from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
+from beobot_drake.world.loaded_world import load_world
+
+CHUNK_S = 0.5
+TIMELINE_WINDOW_S = 3.0
+
+
+@dataclass(frozen=True)
+class SimulateOptions:
+    out: str = "out"
+    meshcat: bool = False
+    record: str | None = None
+    progress: bool = True
+
+
+def _stop_time(scenario: Scenario, route_length: float) -> float:
+    if scenario.duration > 0:
+        return scenario.duration
+    remaining = route_length - scenario.start_offset_m
+    return remaining / scenario.station.drive.top_speed_full * scenario.timeout_factor
+
+
+def start_pose(loop: ClosedLoop, scenario: Scenario) -> tuple[float, float, float]:
+    """(x, y, yaw) on the route centre ``start_offset_m`` along the route."""
+    if scenario.start_offset_m >= loop.route.length:
+        raise ValueError(f"start_offset_m = {scenario.start_offset_m!r}: beyond the end of "
+                         f"route {scenario.route} ({loop.route.length:.2f} m)")
+    xy, heading = loop.route.point_at(scenario.start_offset_m)
+    return float(xy[0]), float(xy[1]), float(heading)
+
+
+def _make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
+    sim = Simulator(loop.diagram)
+    ApplySimulatorConfig(SimulatorConfig(
+        integration_scheme=scenario.sim.integrator, max_step_size=scenario.sim.max_step,
+        accuracy=scenario.sim.accuracy, use_error_control=True,
+        target_realtime_rate=0.0, publish_every_time_step=False), sim)
+    plant = loop.station.handles.body.GetParentPlant()
+    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    set_start_pose(plant, ctx, *start_pose(loop, scenario))
+    sim.Initialize()
+    return sim
+
+
+def _distance(log: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(log[:, 1:3], axis=0), axis=1).sum()) if len(log) > 1 \
+        else 0.0
+
+
+def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
+    """Advance until finish/duration/timeout; returns timing facts of the run."""
+    sim = _make_simulator(loop, scenario)
+    root = sim.get_context()
+    driver_ctx = loop.driver.GetMyContextFromRoot(root)
+    stop = _stop_time(scenario, loop.route.length)
+    bar = tqdm(total=round(loop.route.length, 1), unit="m", disable=not progress,
+               desc=f"{scenario.route} {scenario.crowd} crowd", dynamic_ncols=True,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} m "
+                          "[{elapsed}<{remaining}{postfix}]")
+    start = time.perf_counter()
+    reason = "duration" if scenario.duration > 0 else "timeout"
+    t = 0.0
+    try:
+        while t < stop - 1e-9:
+            t = min(t + CHUNK_S, stop)
+            sim.AdvanceTo(t)
+            s, finished = loop.driver.progress(driver_ctx)
+            wall = time.perf_counter() - start
+            bar.n = round(min(s, loop.route.length), 1)
+            bar.set_postfix_str(f"sim {t:.1f}s, RTF {t / max(wall, 1e-9):.2f}", refresh=False)
+            bar.refresh()
+            if finished:
+                reason = "finished"
+                break
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    return {"sim_time_s": t, "wall_time_s": wall, "rtf": t / max(wall, 1e-9),
+            "stop_reason": reason}
+
+
+def _write_schedule(loop: ClosedLoop, path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(SCHEDULE_COLUMNS)
+        w.writerows(schedule_rows(loop.schedule))
+
+
+def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
+    log = loop.station.ground_truth_log.array()
+    m = motion_metrics(log, loop.route, facts["sim_time_s"])
+    clog = loop.station.collision_log
+    return {
+        "route": scenario.route, "driver": scenario.driver, "crowd": scenario.crowd,
+        "seed": scenario.random_seed, "lighting": loop.station.lighting,
+        "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
+        "rtf": facts["rtf"], "setup_wall_s": facts["setup_wall_s"],
+        "distance_m": m.distance_m, "avg_speed_mps": m.avg_speed_mps,
+        "max_speed_mps": m.max_speed_mps, "route_length_m": loop.route.length,
+        "progress_m": m.progress_m,
+        "lateral_dev_median_m": m.lateral_dev_median_m,
+        "lateral_dev_p95_m": m.lateral_dev_p95_m,
+        "collisions": clog.count(robot_at_fault=True),
+        "collisions_not_at_fault": clog.count(robot_at_fault=False),
+        "finished": facts["stop_reason"] == "finished", "stop_reason": facts["stop_reason"],
+        "oracles": list(scenario.oracles),
+        "camera_frames": len(loop.trace.released("camera")),
+        "lrf_scans": len(loop.trace.released("lrf")),
+    }
+
+
+def _collision_xy(loop: ClosedLoop, log: np.ndarray) -> np.ndarray:
+    times = [e.time for e in loop.station.collision_log.events if e.robot_at_fault]
+    if not times or len(log) == 0:
+        return np.zeros((0, 2))
+    idx = np.clip(np.searchsorted(log[:, 0], times), 0, len(log) - 1)
+    return log[idx, 1:3]
+
+
+def write_outputs(loop: ClosedLoop, scenario: Scenario, summary: dict, out: Path) -> None:
+    """trace.csv, schedule.csv, trajectory.png, timeline PNGs, summary.json (last)."""
+    world = load_world(scenario.world.campus)
+    log = loop.station.ground_truth_log.array()
+    loop.trace.write_csv(out / "trace.csv")
+    _write_schedule(loop, out / "schedule.csv")
+    boxes, circles = world.campus.footprint_arrays()
+    plot_trajectory(out / "trajectory.png", roads=world.topo.road_polylines(), boxes=boxes,
+                    circles=circles, route=loop.route.points, log=log,
+                    collisions_xy=_collision_xy(loop, log),
+                    title=(f"{scenario.route} ({loop.route.length:.1f} m), {scenario.crowd} "
+                           f"crowd, {scenario.driver} driver: {summary['distance_m']:.1f} m in "
+                           f"{summary['sim_time_s']:.0f} s"))
+    t_end = summary["sim_time_s"]
+    t0 = max(0.0, t_end / 2 - TIMELINE_WINDOW_S / 2)
+    draw_timelines(load_trace(out / "trace.csv"), t0, min(t_end, t0 + TIMELINE_WINDOW_S), out)
+    (out / COMPLETE_MARKER).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+
+
+def format_summary(s: dict) -> str:
+    rows = [
+        ("route", f"{s['route']} ({s['route_length_m']:.1f} m), {s['crowd']} crowd, "
+                  f"{s['driver']} driver, seed {s['seed']}, {s['lighting']}"),
+        ("finished", f"{s['finished']} ({s['stop_reason']})"),
+        ("distance", f"{s['distance_m']:.1f} m"),
+        ("time", f"{s['sim_time_s']:.1f} s sim, {s['wall_time_s']:.1f} s wall"),
+        ("avg speed", f"{s['avg_speed_mps']:.3f} m/s (max {s['max_speed_mps']:.3f})"),
+        ("RTF", f"{s['rtf']:.2f}x real time"),
+        ("collisions", f"{s['collisions']} robot at fault, {s['collisions_not_at_fault']} "
+                       "others walked into the robot"),
+        ("lateral dev", f"median {s['lateral_dev_median_m']:.2f} m, "
+                        f"p95 {s['lateral_dev_p95_m']:.2f} m"),
+        ("oracles", ", ".join(s["oracles"]) or "none"),
+    ]
+    return "\n".join(f"{k:>12}: {v}" for k, v in rows)
+
+
+def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
+    """Run ``scenario`` and write its outputs under ``options.out``; return the summary."""
+    setup_start = time.perf_counter()
+    world = load_world(scenario.world.campus)
+    meshcat = None
+    if options.meshcat or options.record:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    loop = BuildClosedLoop(scenario, world, meshcat=meshcat)
+    setup = time.perf_counter() - setup_start
+    with StagedOutput(options.out) as stage:
+        if meshcat is not None and options.record:
+            meshcat.StartRecording(set_visualizations_while_recording=options.meshcat)
+        facts = run_loop(loop, scenario, options.progress)
+        facts["setup_wall_s"] = setup
+        summary = _summary(loop, scenario, facts)
+        write_outputs(loop, scenario, summary, stage.path)
+        if meshcat is not None and options.record:
+            meshcat.StopRecording()
+            meshcat.PublishRecording()
+            (stage.path / Path(options.record).name).write_text(meshcat.StaticHtml())
+        stage.commit()
+    if options.record:
+        _move_record(Path(options.out) / Path(options.record).name, Path(options.record))
+    print(format_summary(summary))
+    print(f"{'outputs':>12}: {options.out}/ (trajectory.png, timeline_fig14_all.png, "
+          "trace.csv, schedule.csv, summary.json)")
+    return summary
+
+
+def _move_record(staged: Path, wanted: Path) -> None:
+    if staged.resolve() != wanted.resolve():
+        wanted.parent.mkdir(parents=True, exist_ok=True)
+        staged.replace(wanted)

@@ -1,0 +1,136 @@
+"""The simulated station: plant, campus, crowd and sensors behind the port contract.
+
+DESIGN.md "Station and brain ports": the sim station exports exactly the
+ports the hardware station will (``camera_image``, ``laser_scan``, ``imu``,
+``wheel_encoders`` out, ``motor_command`` in) plus the sim-only
+``ground_truth``. One geometry source, the campus spec, feeds the renderer
+(merged glTF), the LRF (footprint index) and the collision checks; the crowd
+source feeds all three too.
+
+.. pydrake_system::
+
+    name: SimStation
+    input_ports:
+    - motor_command
+    output_ports:
+    - camera_image
+    - laser_scan
+    - imu
+    - wheel_encoders
+    - ground_truth
+    - robot_state
+    - crowd
+    - collision_counts
+"""
+
+from dataclasses import dataclass
+
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from beobot_drake.config import Scenario
+from beobot_drake.diagrams.campus_scene import AddCampusToScene
+from beobot_drake.diagrams.robot import AddBeobot, BeobotHandles
+from beobot_drake.timing_trace import TimingTrace
+from beobot_drake.world.collision_log import CollisionLog
+from beobot_drake.world.crowd import CrowdModel
+from beobot_drake.world.loaded_world import LoadedWorld
+from beobot_drake.systems.camera import AddCamera, CameraSampler
+from beobot_drake.systems.collision_monitor import CollisionMonitor
+from beobot_drake.systems.crowd import CrowdSource
+from beobot_drake.systems.encoders import WheelEncoders
+from beobot_drake.systems.ground_truth import GroundTruthLog, GroundTruthSource
+from beobot_drake.systems.imu import ImuSensor
+from beobot_drake.systems.lrf import LaserScanner
+from beobot_drake.systems.wheelchair_drive import WheelchairDrive
+
+RENDERER = "campus_vtk"
+STATION_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders", "motor_command")
+
+
+@dataclass
+class SimStation:
+    """The station diagram and the handles a runner needs."""
+
+    diagram: Diagram
+    handles: BeobotHandles
+    collision_log: CollisionLog
+    ground_truth_log: GroundTruthLog
+    lighting: str
+
+
+def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace | None,
+                   meshcat: Meshcat | None = None) -> SimStation:
+    """Build the sim station for ``scenario`` on ``world``."""
+    seed = scenario.random_seed
+    st = scenario.station
+    b = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation=""), b)
+    handles = AddBeobot(plant, scene_graph, st.drive)
+    lighting = world.lighting(scenario)
+    AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
+                     renderer_name=RENDERER)
+    plant.Finalize()
+    state = plant.get_state_output_port(handles.model_instance)
+
+    drive = WheelchairDrive.AddToBuilder(b, plant=plant, handles=handles, config=st.drive,
+                                        seed=seed, max_step=scenario.sim.max_step)
+    crowd_model = CrowdModel.from_config(world.topo.road_polylines(), scenario.crowd_model,
+                                         scenario.route, scenario.crowd)
+    crowd = CrowdSource.AddToBuilder(b, scene_graph=scene_graph, model=crowd_model,
+                                     config=scenario.crowd_model, seed=seed)
+    b.Connect(state, crowd.GetInputPort("robot_state"))
+
+    log = CollisionLog()
+    monitor = CollisionMonitor.AddToBuilder(b, plant=plant, scene_graph=scene_graph,
+                                            handles=handles, log=log,
+                                            period=scenario.sim.collision_period)
+
+    if st.camera.enabled:
+        camera_frame = plant.GetBodyFrameIdOrThrow(handles.body.index())
+        X_BC = handles.camera_frame.GetFixedPoseInBodyFrame() @ RigidTransform(
+            RollPitchYaw(-1.5707963267948966, 0.0, -1.5707963267948966), [0, 0, 0])
+        rgbd = AddCamera(b, scene_graph, camera_frame, X_BC, st.camera, RENDERER)
+        sampler = b.AddSystem(CameraSampler(config=st.camera, trace=trace, seed=seed))
+        b.Connect(rgbd.color_image_output_port(), sampler.GetInputPort("color_image"))
+        b.ExportOutput(sampler.GetOutputPort("camera_image"), "camera_image")
+
+    if st.lrf.enabled:
+        lrf_x = handles.lrf_frame.GetFixedPoseInBodyFrame().translation()
+        lrf = b.AddSystem(LaserScanner(config=st.lrf, footprints=world.footprints,
+                                       mount_x=float(lrf_x[0]), mount_z=float(lrf_x[2]),
+                                       trace=trace, seed=seed))
+        b.Connect(state, lrf.GetInputPort("robot_state"))
+        b.Connect(crowd.GetOutputPort("crowd"), lrf.GetInputPort("crowd"))
+        b.ExportOutput(lrf.GetOutputPort("laser_scan"), "laser_scan")
+
+    imu = b.AddSystem(ImuSensor(config=st.imu, trace=trace, seed=seed))
+    b.Connect(state, imu.GetInputPort("robot_state"))
+    b.ExportOutput(imu.GetOutputPort("imu"), "imu")
+
+    enc = b.AddSystem(WheelEncoders(config=st.encoders, seed=seed))
+    b.Connect(drive.GetOutputPort("wheel_angles"), enc.GetInputPort("wheel_angles"))
+    b.ExportOutput(enc.GetOutputPort("wheel_encoders"), "wheel_encoders")
+
+    b.ExportInput(drive.GetInputPort("motor_command"), "motor_command")
+
+    gt = b.AddSystem(GroundTruthSource())
+    b.Connect(state, gt.GetInputPort("robot_state"))
+    b.ExportOutput(gt.GetOutputPort("ground_truth"), "ground_truth")
+    gt_log = b.AddSystem(GroundTruthLog(scenario.sim.ground_truth_period))
+    b.Connect(state, gt_log.GetInputPort("robot_state"))
+    b.ExportOutput(state, "robot_state")
+    b.ExportOutput(crowd.GetOutputPort("crowd"), "crowd")
+    b.ExportOutput(monitor.GetOutputPort("collision_counts"), "collision_counts")
+
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            b, scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 32))
+
+    diagram = b.Build()
+    diagram.set_name("sim_station")
+    return SimStation(diagram, handles, log, gt_log, lighting)
