@@ -247,12 +247,27 @@ def _check_yaml_syntax(source: str, text: str) -> None:
 
 
 def _check_keys(source: str, data: dict, prefix: list[str]) -> None:
-    """Name the full dotted path of any unknown key before Drake's loader runs."""
+    """Name the dotted path of any unknown key or mistyped value before Drake's loader runs."""
     for k, v in data.items():
         path = prefix + [str(k)]
-        _check_key_path(source, path)
+        expected = _check_key_path(source, path)
         if isinstance(v, dict):
             _check_keys(source, v, path)
+        elif expected is not None and not _type_ok(expected, v):
+            raise ScenarioError(f"{source}: {'.'.join(path)} = {v!r}: expected "
+                                f"{getattr(expected, '__name__', expected)}")
+
+
+def _type_ok(expected: object, value: object) -> bool:
+    if expected is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if expected is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if expected in (bool, str):
+        return isinstance(value, expected)
+    if getattr(expected, "__origin__", None) is list:
+        return isinstance(value, list)
+    return not dataclasses.is_dataclass(expected)  # a dataclass needs a mapping
 
 
 def apply_overlay(scenario: Scenario, item: str) -> Scenario:
@@ -281,8 +296,10 @@ def apply_overlay(scenario: Scenario, item: str) -> Scenario:
     return out
 
 
-def _check_key_path(source: str, parts: list[str]) -> None:
+def _check_key_path(source: str, parts: list[str]) -> object:
+    """Raise on an unknown key; return the field type the path leads to."""
     cls: object = Scenario
+    ftype: object = None
     for i, p in enumerate(parts):
         if not dataclasses.is_dataclass(cls):
             raise ScenarioError(f"{source}: key {'.'.join(parts[:i])!r} has no field {p!r}")
@@ -292,8 +309,10 @@ def _check_key_path(source: str, parts: list[str]) -> None:
                 f"{source}: unknown key {'.'.join(parts[: i + 1])!r}; "
                 f"valid keys here: {', '.join(sorted(fields))}"
             )
+        ftype = fields[p].type
         default = getattr(cls(), p) if isinstance(cls, type) else None
         cls = type(default) if dataclasses.is_dataclass(default) else None
+    return ftype
 
 
 def _iter_timings(obj: object, prefix: str):

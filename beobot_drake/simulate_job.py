@@ -29,6 +29,7 @@ from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.world.loaded_world import load_world
 
 CHUNK_S = 0.5
+STOPPED_MPS = 0.02
 TIMELINE_WINDOW_S = 3.0
 
 
@@ -56,7 +57,7 @@ def start_pose(loop: ClosedLoop, scenario: Scenario) -> tuple[float, float, floa
     return float(xy[0]), float(xy[1]), float(heading)
 
 
-def _make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
+def make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
     sim = Simulator(loop.diagram)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=scenario.sim.integrator, max_step_size=scenario.sim.max_step,
@@ -69,14 +70,15 @@ def _make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
     return sim
 
 
-def _distance(log: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(log[:, 1:3], axis=0), axis=1).sum()) if len(log) > 1 \
-        else 0.0
+def _speed(loop: ClosedLoop, root_context) -> float:
+    gt = loop.station_system.GetOutputPort("ground_truth").Eval(
+        loop.station_system.GetMyContextFromRoot(root_context))
+    return gt.v
 
 
 def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
     """Advance until finish/duration/timeout; returns timing facts of the run."""
-    sim = _make_simulator(loop, scenario)
+    sim = make_simulator(loop, scenario)
     root = sim.get_context()
     driver_ctx = loop.driver.GetMyContextFromRoot(root)
     stop = _stop_time(scenario, loop.route.length)
@@ -96,7 +98,7 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
             bar.n = round(min(s, loop.route.length), 1)
             bar.set_postfix_str(f"sim {t:.1f}s, RTF {t / max(wall, 1e-9):.2f}", refresh=False)
             bar.refresh()
-            if finished:
+            if finished and abs(_speed(loop, root)) < STOPPED_MPS:
                 reason = "finished"
                 break
     finally:

@@ -27,7 +27,7 @@ def plot_trajectory(path: str | Path, *, roads: list[tuple[np.ndarray, float]],
     (cx, cy, yaw, hx, hy); ``circles`` rows with (cx, cy, r).
     """
     fig, ax = plt.subplots(figsize=(9, 9), dpi=110)
-    for pts, width in roads:
+    for pts, _ in roads:
         # Widths are set in metres by _scale_road_widths once the view is known.
         ax.plot(pts[:, 0], pts[:, 1], color="0.82", lw=1.0, solid_capstyle="butt", zorder=1)
     ax.add_collection(PatchCollection([Polygon(_box_corners(b)) for b in boxes],

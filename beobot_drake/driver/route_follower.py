@@ -53,7 +53,7 @@ class RouteFollower:
         curvature = 2.0 * by / dist2
         # Slow down for sharp turns and for the final approach, as a driver does.
         v = min(cfg.cruise_speed, self.max_speed)
-        v = min(v, 0.35 / max(abs(curvature), 1e-6), 0.25 + 0.5 * remaining)
+        v = min(v, 0.35 / max(abs(curvature), 1e-6), 0.1 + 0.4 * remaining)
         if bx < 0:  # target behind: turn in place towards it
             return DriveDecision(0.0, float(np.sign(by) or 1.0) * 0.6, s, False, False)
         blocked = obstacle_xy is not None and _in_corridor(obstacle_xy, v)

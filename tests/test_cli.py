@@ -1,0 +1,69 @@
+"""``beobot`` command line: simulate, schedule, timing; bad input fails clearly."""
+
+import json
+
+import pytest
+
+from beobot_drake.cli import main
+
+REQUIRED_KEYS = {"route", "driver", "crowd", "seed", "sim_time_s", "wall_time_s", "rtf",
+                 "distance_m", "avg_speed_mps", "collisions", "finished", "oracles"}
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "athl"
+    return out
+
+
+def test_simulate_json_summary_and_outputs(run_dir, capsys):
+    code = main(["simulate", "--route", "ATHL", "--crowd", "high", "--duration", "2",
+                 "--seed", "3", "--out", str(run_dir), "--json", "--no-progress"])
+    assert code == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[-1])
+    assert REQUIRED_KEYS <= summary.keys()
+    assert (summary["route"], summary["crowd"], summary["seed"]) == ("ATHL", "high", 3)
+    assert summary["sim_time_s"] == pytest.approx(2.0)
+    assert summary["rtf"] == pytest.approx(summary["sim_time_s"] / summary["wall_time_s"])
+    assert summary["oracles"] == [] and summary["finished"] is False
+    assert 0 < summary["distance_m"] < 2.0 * 0.9
+    for name in ("trajectory.png", "timeline_fig14_all.png", "trace.csv", "schedule.csv",
+                 "summary.json"):
+        assert (run_dir / name).stat().st_size > 100, name
+    assert json.loads((run_dir / "summary.json").read_text()) == summary
+    assert not list(run_dir.parent.glob(".*partial*"))
+
+
+def test_timing_reads_the_run_trace(run_dir, capsys):
+    assert main(["timing", str(run_dir / "trace.csv"), "--window", "0.5", "1.5",
+                 "--out", str(run_dir / "tl")]) == 0
+    out = capsys.readouterr().out
+    assert "lrf -> motor_command" in out
+    assert (run_dir / "tl" / "timeline_fig14_all.png").exists()
+
+
+def test_schedule_table(capsys):
+    assert main(["schedule"]) == 0
+    out = capsys.readouterr().out
+    assert "after:lrf" in out and "manual_driver" in out and "camera" in out
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["simulate", "--route", "NOPE"], "valid routes: LIBR, PROF, ATHL"),
+    (["simulate", "--driver", "autonomous", "--duration", "1"], "autonomous"),
+    (["simulate", "--set", "station.lrf.timing.latency.kind=sometimes"], "latency.kind"),
+    (["schedule", "--set", "manual_driver.timing.period=0.1"], "does not match the period"),
+])
+def test_bad_input_exits_2_with_a_clear_message(argv, fragment, capsys, tmp_path):
+    assert main([*argv, *(["--out", str(tmp_path / "o")] if argv[0] == "simulate" else [])]) == 2
+    assert fragment in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_scenario_file_names_the_file(tmp_path, capsys):
+    f = tmp_path / "bad.yaml"
+    f.write_text("station:\n  camera:\n    fov_deg: wide\n")
+    assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "fov_deg" in err and "wide" in err
