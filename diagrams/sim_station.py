@@ -33,10 +33,6 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
 from beobot_drake.diagrams.robot import AddBeobot, BeobotHandles
-from beobot_drake.timing_trace import TimingTrace
-from beobot_drake.world.collision_log import CollisionLog
-from beobot_drake.world.crowd import CrowdModel
-from beobot_drake.world.loaded_world import LoadedWorld
 from beobot_drake.systems.camera import AddCamera, CameraSampler
 from beobot_drake.systems.collision_monitor import CollisionMonitor
 from beobot_drake.systems.crowd import CrowdSource
@@ -45,6 +41,10 @@ from beobot_drake.systems.ground_truth import GroundTruthLog, GroundTruthSource
 from beobot_drake.systems.imu import ImuSensor
 from beobot_drake.systems.lrf import LaserScanner
 from beobot_drake.systems.wheelchair_drive import WheelchairDrive
+from beobot_drake.timing_trace import TimingTrace
+from beobot_drake.world.collision_log import CollisionLog
+from beobot_drake.world.crowd import CrowdModel
+from beobot_drake.world.loaded_world import LoadedWorld
 
 RENDERER = "campus_vtk"
 STATION_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders", "motor_command")
