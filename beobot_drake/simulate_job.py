@@ -201,20 +201,16 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
         facts["setup_wall_s"] = setup
         summary = _summary(loop, scenario, facts)
         write_outputs(loop, scenario, summary, stage.path)
-        if meshcat is not None and options.record:
-            meshcat.StopRecording()
-            meshcat.PublishRecording()
-            (stage.path / Path(options.record).name).write_text(meshcat.StaticHtml())
         stage.commit()
-    if options.record:
-        _move_record(Path(options.out) / Path(options.record).name, Path(options.record))
+    if meshcat is not None and options.record:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        record = Path(options.record)
+        record.parent.mkdir(parents=True, exist_ok=True)
+        record.write_text(meshcat.StaticHtml())
+        print(f"{'replay':>12}: {record}")
     print(format_summary(summary))
     print(f"{'outputs':>12}: {options.out}/ (trajectory.png, timeline_fig14_all.png, "
           "trace.csv, schedule.csv, summary.json)")
     return summary
 
-
-def _move_record(staged: Path, wanted: Path) -> None:
-    if staged.resolve() != wanted.resolve():
-        wanted.parent.mkdir(parents=True, exist_ok=True)
-        staged.replace(wanted)

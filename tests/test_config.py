@@ -63,3 +63,13 @@ def test_file_then_overlay(tmp_path):
     f.write_text("route: LIBR\ncrowd: high\nrandom_seed: 7\n")
     s = load_scenario(f, ["crowd=low"])
     assert (s.route, s.crowd, s.random_seed) == ("LIBR", "low", 7)
+
+
+def test_example_scenarios_load():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).resolve().parents[1] / "examples" / "scenarios").glob("*.yaml"))
+    assert files, "examples/scenarios/*.yaml missing"
+    for f in files:
+        s = load_scenario(f)
+        assert s.route in ("LIBR", "PROF", "ATHL")
