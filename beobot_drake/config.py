@@ -112,7 +112,9 @@ class EncoderConfig:
     """Quadrature wheel encoders, cumulative ticks (§3.1)."""
 
     ticks_per_rev: int = 4096
-    slip_std: float = 0.01
+    # Per-wheel tick-to-distance scale error (wheel radius calibration), drawn
+    # once per run; ground slip itself is station.drive.wheel_slip_std.
+    scale_error_std: float = 0.01
 
 
 @dataclass
@@ -180,6 +182,8 @@ class WorldConfig:
     campus: str = "models/campus/campus.yaml"
     # Empty takes the route's Table I lighting.
     lighting: str = ""
+    # Shadow maps cost about 5 ms per camera frame on llvmpipe.
+    shadows: bool = False
 
 
 @dataclass

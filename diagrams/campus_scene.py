@@ -44,16 +44,16 @@ class CampusScene:
     render_params: RenderEngineVtkParams
 
 
-def MakeCampusRenderEngineParams(lighting: str) -> RenderEngineVtkParams:
+def MakeCampusRenderEngineParams(lighting: str, shadows: bool = False) -> RenderEngineVtkParams:
     """RenderEngineVtk (EGL backend) parameters with the preset's lights and sky color."""
     preset = lighting_preset(lighting)
     return RenderEngineVtkParams(backend="EGL", lights=preset.lights,
                                  default_clear_color=list(preset.background),
-                                 cast_shadows=False)
+                                 cast_shadows=shadows)
 
 
 def AddCampusToScene(plant: MultibodyPlant, campus: Campus, *, lighting: str,
-                     scene_graph: SceneGraph,
+                     scene_graph: SceneGraph, shadows: bool = False,
                      renderer_name: str = "campus_vtk") -> CampusScene:
     """Register the campus (before ``plant.Finalize()``) and add its VTK renderer.
 
@@ -64,7 +64,7 @@ def AddCampusToScene(plant: MultibodyPlant, campus: Campus, *, lighting: str,
     The renderer ``renderer_name`` uses ``MakeCampusRenderEngineParams(lighting)``
     (skipped if that name is already taken); cameras must use that name.
     """
-    params = MakeCampusRenderEngineParams(lighting)
+    params = MakeCampusRenderEngineParams(lighting, shadows)
     world = plant.world_body()
     visual_ids = []
     for mesh in campus.meshes:

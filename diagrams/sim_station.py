@@ -72,7 +72,7 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     handles = AddBeobot(plant, scene_graph, st.drive)
     lighting = world.lighting(scenario)
     AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
-                     renderer_name=RENDERER)
+                     shadows=scenario.world.shadows, renderer_name=RENDERER)
     plant.Finalize()
     state = plant.get_state_output_port(handles.model_instance)
 

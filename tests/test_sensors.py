@@ -226,7 +226,7 @@ def test_body_accel_rotates_into_the_body_frame():
 
 
 def test_encoder_ticks_to_distance_within_one_tick():
-    cfg = EncoderConfig(slip_std=0.0)
+    cfg = EncoderConfig(scale_error_std=0.0)
     m = EncoderModel(cfg, np.random.default_rng(0))
     r = 0.17
     tick_len = 2 * math.pi * r / cfg.ticks_per_rev
@@ -240,7 +240,7 @@ def test_encoder_ticks_to_distance_within_one_tick():
 
 
 def test_encoder_slip_is_a_seeded_constant_scale():
-    cfg = EncoderConfig(slip_std=0.01)
+    cfg = EncoderConfig(scale_error_std=0.01)
     a = EncoderModel(cfg, np.random.default_rng(1))
     b = EncoderModel(cfg, np.random.default_rng(1))
     assert a.scale == b.scale and a.scale != (1.0, 1.0)
@@ -330,7 +330,7 @@ def test_imu_sensor_rate_and_reading():
 
 
 def test_wheel_encoders_read_on_demand():
-    enc = WheelEncoders(config=EncoderConfig(slip_std=0.0))
+    enc = WheelEncoders(config=EncoderConfig(scale_error_std=0.0))
     angles = ConstantVectorSource([10.3, -4.1])
     b = DiagramBuilder()
     b.AddSystem(enc)

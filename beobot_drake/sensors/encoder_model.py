@@ -5,7 +5,7 @@ edge. It integrates wheel rotation (the drive system's cumulative wheel
 angles) and quantizes it, which is what the odometry filter sees when it reads
 the counters (DESIGN.md "Station and brain ports").
 
-``EncoderConfig.slip_std`` is modelled as a per-wheel scale error drawn once
+``EncoderConfig.scale_error_std`` is modelled as a per-wheel scale error drawn once
 per run: the wheel's true rolling distance per revolution differs from the
 nominal ``2 pi r`` the odometry assumes (tyre compression, steady slip on
 grass or paving). Time-varying slip belongs to the drive
@@ -39,11 +39,11 @@ class EncoderModel:
         if not (isinstance(config.ticks_per_rev, int) and config.ticks_per_rev > 0):
             raise ValueError("scenario station.encoders.ticks_per_rev: must be a positive "
                              f"integer, got {config.ticks_per_rev!r}")
-        if not config.slip_std >= 0.0:
-            raise ValueError(f"scenario station.encoders.slip_std: must be >= 0, "
-                             f"got {config.slip_std!r}")
+        if not config.scale_error_std >= 0.0:
+            raise ValueError(f"scenario station.encoders.scale_error_std: must be >= 0, "
+                             f"got {config.scale_error_std!r}")
         self.ticks_per_rev = config.ticks_per_rev
-        self.scale = tuple(float(s) for s in 1.0 + config.slip_std * rng.normal(0.0, 1.0, 2))
+        self.scale = tuple(float(s) for s in 1.0 + config.scale_error_std * rng.normal(0.0, 1.0, 2))
 
     def ticks(self, left_angle: float, right_angle: float) -> tuple[int, int]:
         """Cumulative (left, right) ticks for cumulative wheel angles (rad)."""
