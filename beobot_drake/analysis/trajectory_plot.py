@@ -26,7 +26,10 @@ def plot_trajectory(path: str | Path, *, roads: list[tuple[np.ndarray, float]],
     ``log`` rows are [t, x, y, yaw, v, omega]; ``boxes`` rows start with
     (cx, cy, yaw, hx, hy); ``circles`` rows with (cx, cy, r).
     """
-    fig, ax = plt.subplots(figsize=(9, 9), dpi=110)
+    lo = route.min(axis=0) - 25
+    hi = route.max(axis=0) + 25
+    aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
+    fig, ax = plt.subplots(figsize=(10, float(np.clip(10 * aspect, 4, 12)) + 0.8), dpi=110)
     for pts, _ in roads:
         # Widths are set in metres by _scale_road_widths once the view is known.
         ax.plot(pts[:, 0], pts[:, 1], color="0.82", lw=1.0, solid_capstyle="butt", zorder=1)
@@ -42,14 +45,12 @@ def plot_trajectory(path: str | Path, *, roads: list[tuple[np.ndarray, float]],
         lc = LineCollection(segs, cmap="viridis", linewidths=2.2, zorder=4)
         lc.set_array(np.abs(log[1:, 4]))
         ax.add_collection(lc)
-        fig.colorbar(lc, ax=ax, shrink=0.7, label="speed [m/s]")
+        fig.colorbar(lc, ax=ax, fraction=0.035, pad=0.02, label="speed [m/s]")
         ax.plot(*pts[0], "o", color="tab:green", ms=9, label="start", zorder=5)
         ax.plot(*pts[-1], "s", color="tab:red", ms=8, label="end", zorder=5)
     if len(collisions_xy):
         ax.plot(collisions_xy[:, 0], collisions_xy[:, 1], "x", color="red", ms=12, mew=3,
                 label="collision", zorder=6)
-    lo = route.min(axis=0) - 25
-    hi = route.max(axis=0) + 25
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
