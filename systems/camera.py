@@ -42,8 +42,8 @@ from beobot_drake.messages import Image
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
 
-# Near/far planes (m): the campus is viewed from 1.17 m up; beyond 200 m is sky.
-_CLIP_NEAR, _CLIP_FAR = 0.05, 200.0
+# Near/far planes (m): the campus is viewed from 1.17 m up; beyond 80 m is sky.
+_CLIP_NEAR, _CLIP_FAR = 0.1, 80.0
 # The unused depth camera's far limit stays within what a 16-bit depth image can hold.
 _DEPTH_FAR = 65.0
 

@@ -289,8 +289,17 @@ def test_lighting_presets_and_table_i():
     assert lighting_for("ATHL", "low") == "late_afternoon"
     for name in PRESETS:
         preset = lighting_preset(name)
-        assert len(preset.lights) >= 2
+        # Each light costs render time per fragment: few lights, yet no wall facing any
+        # compass direction left unlit, and the ground lit from above.
+        assert 2 <= len(preset.lights) <= 3
         assert all(li.type == "directional" and li.frame == "world" for li in preset.lights)
+        toward = np.array([np.asarray(li.direction) for li in preset.lights])
+        power = np.array([li.intensity for li in preset.lights])
+        az = np.radians(np.arange(0.0, 360.0, 5.0))
+        walls = np.column_stack([np.cos(az), np.sin(az), np.zeros_like(az)])
+        wall_light = np.clip(-walls @ toward.T, 0.0, None) @ power
+        assert wall_light.min() > 0.15, (name, wall_light.min())
+        assert np.clip(-toward[:, 2], 0.0, None) @ power > 0.5, name
     with pytest.raises(ValueError, match="sunny"):
         lighting_preset("dusk")
     with pytest.raises(ValueError, match="route"):

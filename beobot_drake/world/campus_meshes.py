@@ -325,7 +325,8 @@ def _add_ground(mb: MeshBuffer, cells: np.ndarray, origin: np.ndarray, tile: flo
 
 
 def write_campus_meshes(campus: Campus, out_dir: Path) -> list[Path]:
-    """Write textures and one glTF per look plus ``ground.gltf``; returns the mesh paths."""
+    """Write textures and one glTF per look plus ``ground.gltf``; returns the mesh paths in
+    draw (registration) order, the base plane last."""
     out_dir = Path(out_dir)
     tex_dir = out_dir / "textures"
     tex_dir.mkdir(parents=True, exist_ok=True)
@@ -344,21 +345,25 @@ def write_campus_meshes(campus: Campus, out_dir: Path) -> list[Path]:
     hi = origin + cells.max(axis=0) * GROUND_CELL + BASE_MARGIN
     base = MeshBuffer()
     base.add_polygon(np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]]), BASE_Z, base_tile)
-    paths = [out_dir / "ground.gltf"]
-    write_gltf(paths[0], [base.to_primitive(Material(
+    base_path = out_dir / "ground.gltf"
+    write_gltf(base_path, [base.to_primitive(Material(
         "ground_base", texture("ground_grass", lambda: tx.ground_surface("grass")), True))])
+    paths = []
     for li, (name, look) in enumerate(campus.looks.items()):
         buildings = [b for b in campus.buildings if b.look == name]
         atlas_img, uv = _atlas_for(look, buildings)
         atlas, road, ground, plaza = MeshBuffer(), MeshBuffer(), MeshBuffer(), MeshBuffer()
-        for b in buildings:
-            atlas.add_prism(box_corners(b.cx, b.cy, b.yaw, b.hx, b.hy), 0.0, b.height, uv["side"],
-                            uv["sw:roof"], [uv[f"facade:{b.id}"], uv["side"], uv["side"],
-                                            uv["side"]])
+        # Draw order is near to far as seen from the road (trees and furniture, then curbs
+        # and lines, then facades): the depth test then rejects hidden fragments before
+        # they are shaded instead of shading them twice.
         for ob in campus.obstacles:
             if ob.look == name:
                 _add_obstacle(atlas, ob, uv)
         _add_roads(campus, name, look, road, atlas, uv, trims)
+        for b in buildings:
+            atlas.add_prism(box_corners(b.cx, b.cy, b.yaw, b.hx, b.hy), 0.0, b.height, uv["side"],
+                            uv["sw:roof"], [uv[f"facade:{b.id}"], uv["side"], uv["side"],
+                                            uv["side"]])
         _add_ground(ground, cells[cell_look == li], origin, tx.GROUND_TILE_M[look.flank])
         for p in campus.plazas:
             if p.look == name:
@@ -377,4 +382,7 @@ def write_campus_meshes(campus: Campus, out_dir: Path) -> list[Path]:
         path = out_dir / f"{name}.gltf"
         write_gltf(path, prims)
         paths.append(path)
-    return paths
+    # The base plane lies under every area's ground cells: registered last, it is drawn
+    # last, so the depth test discards its hidden part unshaded (about 2 ms of CPU per
+    # 320x240 frame on Mesa when it was drawn first).
+    return [*paths, base_path]

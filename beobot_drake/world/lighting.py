@@ -1,8 +1,12 @@
 """Lighting presets for the campus renderer (DESIGN.md "World", Table I of §4).
 
-Each preset is a list of world-frame directional lights (a sun and sky fill
-lights; Drake's default camera headlamp renders side walls black) plus a sky
-background color. ``lighting_for`` maps Table I's condition for a route and
+Each preset is three world-frame directional lights (a sun and two sky fill
+lights, or three sky lights when overcast; Drake's default camera headlamp
+renders side walls black) plus a sky background color. Three lights 120 deg
+apart in azimuth is the fewest that leave no wall facing any compass direction
+unlit (a light reaches walls within 90 deg of its azimuth); each extra light
+costs about 0.65 ms of CPU per 320x240 frame on Mesa, since VTK's PBR shader
+evaluates every light for every fragment. ``lighting_for`` maps Table I's condition for a route and
 crowd to a preset:
 
 | route | crowd | Table I lighting | preset |
@@ -52,25 +56,33 @@ def _light(azimuth_deg: float, elevation_deg: float, intensity: float,
                           intensity=intensity, color=Rgba(*color, 1.0))
 
 
-def _sky(intensity: float, color: tuple[float, float, float]) -> list[LightParameter]:
-    """Sky fill: four lights from the horizon quarters and one from the zenith, so that no
-    wall facing away from the sun renders black (VTK has no ambient term here)."""
-    return [_light(az, 35.0, intensity, color) for az in (45.0, 135.0, 225.0, 315.0)] + [
-        _light(0.0, 90.0, intensity, color)]
+def _sky(azimuths_deg: tuple[float, ...], elevation_deg: float, intensity: float,
+         color: tuple[float, float, float]) -> list[LightParameter]:
+    """Sky fill lights, so that no wall facing away from the sun renders black (VTK has no
+    ambient term here)."""
+    return [_light(az, elevation_deg, intensity, color) for az in azimuths_deg]
+
+
+def _sun_and_sky(sun_az: float, sun_el: float, sun_i: float, sun_color: tuple[float, float, float],
+                 sky_i: float, sky_color: tuple[float, float, float]) -> list[LightParameter]:
+    """The sun plus two sky lights 120 deg either side of it in azimuth."""
+    return [_light(sun_az, sun_el, sun_i, sun_color),
+            *_sky((sun_az - 120.0, sun_az + 120.0), 40.0, sky_i, sky_color)]
 
 
 def lighting_preset(name: str) -> LightingPreset:
     """The named preset; raises ``ValueError`` naming the valid presets."""
     if name == "sunny":
-        lights = [_light(200.0, 60.0, 0.8, (1.0, 0.97, 0.9)), *_sky(0.2, (0.85, 0.9, 1.0))]
+        lights = _sun_and_sky(200.0, 60.0, 0.8, (1.0, 0.97, 0.9), 0.42, (0.85, 0.9, 1.0))
         return LightingPreset(name, lights, (0.55, 0.72, 0.95))
     if name == "cloudy":
-        return LightingPreset(name, _sky(0.3, (0.93, 0.94, 0.96)), (0.75, 0.77, 0.8))
+        lights = _sky((30.0, 150.0, 270.0), 45.0, 0.47, (0.93, 0.94, 0.96))
+        return LightingPreset(name, lights, (0.75, 0.77, 0.8))
     if name == "late_afternoon":
-        lights = [_light(250.0, 15.0, 0.85, (1.0, 0.8, 0.6)), *_sky(0.17, (0.75, 0.8, 0.95))]
+        lights = _sun_and_sky(250.0, 15.0, 0.85, (1.0, 0.8, 0.6), 0.40, (0.75, 0.8, 0.95))
         return LightingPreset(name, lights, (0.92, 0.8, 0.68))
     if name == "training":
-        lights = [_light(180.0, 50.0, 0.5), *_sky(0.24, (1.0, 1.0, 1.0))]
+        lights = _sun_and_sky(180.0, 50.0, 0.5, (1.0, 1.0, 1.0), 0.5, (1.0, 1.0, 1.0))
         return LightingPreset(name, lights, (0.65, 0.78, 0.92))
     raise ValueError(f"unknown lighting preset {name!r}; valid: {', '.join(PRESETS)}")
 
