@@ -25,7 +25,14 @@ source feeds all three too.
 
 from dataclasses import dataclass
 
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+)
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -71,8 +78,8 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
         MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation=""), b)
     handles = AddBeobot(plant, scene_graph, st.drive)
     lighting = world.lighting(scenario)
-    AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
-                     shadows=scenario.world.shadows, renderer_name=RENDERER)
+    campus = AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
+                              shadows=scenario.world.shadows, renderer_name=RENDERER)
     plant.Finalize()
     state = plant.get_state_output_port(handles.model_instance)
 
@@ -83,6 +90,9 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     crowd = CrowdSource.AddToBuilder(b, scene_graph=scene_graph, model=crowd_model,
                                      config=scenario.crowd_model, seed=seed)
     b.Connect(state, crowd.GetInputPort("robot_state"))
+    # Only the robot's contacts are counted: skip people brushing benches and trees.
+    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeBetween(
+        GeometrySet(list(crowd.geometry_ids)), GeometrySet(list(campus.collision_owner))))
 
     log = CollisionLog()
     monitor = CollisionMonitor.AddToBuilder(b, plant=plant, scene_graph=scene_graph,

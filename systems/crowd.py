@@ -200,6 +200,7 @@ class CrowdSource(LeafSystem):
         # Crowd members never need contact results among themselves.
         scene_graph.collision_filter_manager().Apply(
             CollisionFilterDeclaration().ExcludeWithin(GeometrySet(geometries)))
+        self.geometry_ids = tuple(geometries)
         # Parking spots: far below ground and apart, so parked members never overlap.
         k = np.arange(model.pool_size + model.vehicle_pool_size)
         self._park = np.column_stack([4.0 * (k % 10), 4.0 * (k // 10), np.full(len(k), PARK_Z_M)])
