@@ -148,7 +148,7 @@ def test_driving_into_a_box_is_one_robot_at_fault_collision():
     assert event.other == "box_0" and event.kind == "static" and event.robot_at_fault
     assert event.robot_speed == pytest.approx(0.5, abs=0.01)
     # Onset when the front (x + 0.3) reaches 2.0, within one 20 Hz sample.
-    assert 1.7 / 0.5 < event.time < 1.7 / 0.5 + 0.5
+    assert event.time > 1.7 / 0.5 and event.time < 1.7 / 0.5 + 0.5
     assert counts == pytest.approx([1, 0])
 
 

@@ -134,7 +134,8 @@ def test_groups_crossings_and_both_directions_occur():
     assert followers > 0 and crossing > 0
     vx = np.array(vx)
     assert np.mean(vx > 0.5) > 0.2 and np.mean(vx < -0.5) > 0.2
-    assert 1.0 < np.median(np.abs(vx[np.abs(vx) > 0.5])) < 1.6
+    walking = np.median(np.abs(vx[np.abs(vx) > 0.5]))
+    assert walking > 1.0 and walking < 1.6
 
 
 def test_walkers_turn_at_junctions_and_dead_ends_and_part_head_on():

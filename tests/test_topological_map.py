@@ -43,7 +43,7 @@ def test_four_segments_of_one_to_three_edges(topo):
         route = topo.route(name)
         assert len(route.segments) == 4
         for sid in route.segments:
-            assert 1 <= len(topo.segments[sid].edges) <= 3
+            assert len(topo.segments[sid].edges) in (1, 2, 3)
         assert sum(topo.segments[s].length for s in route.segments) == pytest.approx(route.length)
 
 
@@ -110,7 +110,7 @@ def test_turns_at_intersections_with_correct_sign(topo):
             assert x.degree >= 3 and topo.degree(x.node) == x.degree
             assert x.s == pytest.approx(route.segment_s[x.segment])
             signs.append(np.sign(x.turn_angle))
-    assert 1.0 in signs and -1.0 in signs
+    assert {1.0, -1.0} <= set(signs)
 
 
 def test_intersections_inside_segments_are_gentle(topo):

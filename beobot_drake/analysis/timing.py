@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beobot_drake.analysis.trace_io import ScheduleEntry, Trace
+from beobot_drake.analysis.trace_io import ScheduleRow, Trace
 
 # Chains of DESIGN.md "Timing trace": (name, station source port, sink output port).
 CHAINS = (
@@ -115,7 +115,7 @@ def chains(trace: Trace) -> dict[str, ChainStats]:
 
 
 def compute_vs_declared(trace: Trace,
-                        schedule: dict[str, ScheduleEntry]) -> dict[str, ComputeStats]:
+                        schedule: dict[str, ScheduleRow]) -> dict[str, ComputeStats]:
     """Wall compute time against the schedule's declared latency, per module.
 
     Covers the trace's modules in trace order, then scheduled modules that never

@@ -23,7 +23,7 @@ from beobot_drake.analysis.timing import (
     rates,
 )
 from beobot_drake.analysis.trace_io import (
-    ScheduleEntry,
+    ScheduleRow,
     Trace,
     TraceFileError,
     load_schedule,
@@ -54,7 +54,7 @@ def _table(title: str, header: list[str], rows: list[list[str]], text_cols: int 
                       *(line(r) for r in rows)])
 
 
-def format_report(trace: Trace, schedule: dict[str, ScheduleEntry] | None) -> str:
+def format_report(trace: Trace, schedule: dict[str, ScheduleRow] | None) -> str:
     """The text report: rate, data-age, chain and compute-vs-declared tables."""
     t_start, t_end = trace.span()
     parts = [f"Timing report: {trace.path} ({len(trace)} rows, t = {t_start:.3f} to "
@@ -111,7 +111,7 @@ def _finite_or_none(obj):
     return obj
 
 
-def report_json(trace: Trace, schedule: dict[str, ScheduleEntry] | None) -> dict:
+def report_json(trace: Trace, schedule: dict[str, ScheduleRow] | None) -> dict:
     """The report's numbers as a JSON-ready dict (seconds and Hz; null for undefined)."""
     ages: dict[str, dict] = {}
     for (module, port), s in data_age(trace).items():

@@ -94,7 +94,7 @@ class Trace:
 
 
 @dataclass(frozen=True)
-class ScheduleEntry:
+class ScheduleRow:
     """One module's declared timing (a row of schedule.csv). Empty numbers read as NaN."""
 
     module: str
@@ -244,10 +244,10 @@ def load_trace(path: str | Path, *, strict: bool = True) -> Trace:
     )
 
 
-def load_schedule(path: str | Path) -> dict[str, ScheduleEntry]:
-    """Read ``schedule.csv`` into {module: ScheduleEntry} in file order; any bad row raises."""
+def load_schedule(path: str | Path) -> dict[str, ScheduleRow]:
+    """Read ``schedule.csv`` into {module: ScheduleRow} in file order; any bad row raises."""
     path = Path(path)
-    entries: dict[str, ScheduleEntry] = {}
+    entries: dict[str, ScheduleRow] = {}
     for line, row, problem in _open_rows(path, SCHEDULE_COLUMNS):
         try:
             if row is None:
@@ -255,7 +255,7 @@ def load_schedule(path: str | Path) -> dict[str, ScheduleEntry]:
             trigger = _text(row, "trigger")
             if trigger != "periodic" and not (trigger.startswith("after:") and trigger[6:]):
                 raise _RowError("trigger", f"expected 'periodic' or 'after:<module>': {trigger!r}")
-            entry = ScheduleEntry(
+            entry = ScheduleRow(
                 module=_text(row, "module"), subsystem=_text(row, "subsystem"),
                 output=_text(row, "output"), trigger=trigger,
                 period=_number(row, "period", optional=True),
