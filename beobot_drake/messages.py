@@ -1,6 +1,7 @@
 """Station <-> brain messages (DESIGN.md "Station and brain ports").
 
-Small frozen dataclasses carried in ``Value[object]`` ports. ``stamp`` is
+Small frozen dataclasses carried in ``Value[object]`` ports; their arrays are
+made read-only so a value can be shared instead of deep-copied. ``stamp`` is
 always the acquisition time of the sensor data the value comes from, not the
 time it was published (§3.1 odometry offset, §3.2.1 forward projection both
 rely on it). Messages never hold histories: Drake deep-copies abstract state on
@@ -18,8 +19,27 @@ IMAGE_HEIGHT = 240
 IMAGE_WIDTH = 320
 
 
+class Immutable:
+    """Frozen message whose arrays are read-only, so Drake's deep copies can share it.
+
+    Drake deep-copies ``Value[object]`` state two to four times per event
+    (DESIGN.md "Speed"); for a value nobody can modify, the copy is the value.
+    """
+
+    def __post_init__(self) -> None:
+        for v in vars(self).values():
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo: dict):
+        return self
+
+
 @dataclass(frozen=True)
-class Image:
+class Image(Immutable):
     """Camera frame: ``rgb`` is uint8 (240, 320, 3) (§4: 320x240 camera)."""
 
     stamp: float
@@ -27,7 +47,7 @@ class Image:
 
 
 @dataclass(frozen=True)
-class LaserScan:
+class LaserScan(Immutable):
     """Planar laser scan, REP-103 angles (counter-clockwise from x forward)."""
 
     stamp: float
@@ -43,7 +63,7 @@ class LaserScan:
 
 
 @dataclass(frozen=True)
-class ImuReading:
+class ImuReading(Immutable):
     """Compass heading (rad, yaw CCW from world x), gyro yaw rate, accel (3,)."""
 
     stamp: float
@@ -53,7 +73,7 @@ class ImuReading:
 
 
 @dataclass(frozen=True)
-class EncoderReading:
+class EncoderReading(Immutable):
     """Cumulative wheel encoder ticks, read when the consumer runs (§3.1)."""
 
     stamp: float
@@ -62,7 +82,7 @@ class EncoderReading:
 
 
 @dataclass(frozen=True)
-class MotorCommand:
+class MotorCommand(Immutable):
     """Body-frame forward speed (m/s) and yaw rate (rad/s)."""
 
     stamp: float
@@ -71,7 +91,7 @@ class MotorCommand:
 
 
 @dataclass(frozen=True)
-class GroundTruth:
+class GroundTruth(Immutable):
     """Sim-only robot pose and velocity, for evaluation; never wired to the brain."""
 
     stamp: float
@@ -83,7 +103,7 @@ class GroundTruth:
 
 
 @dataclass(frozen=True)
-class Stamped:
+class Stamped(Immutable):
     """A brain-internal value with its lineage.
 
     ``sources`` maps each station source port (``camera_image``,

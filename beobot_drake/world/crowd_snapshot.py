@@ -9,9 +9,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from beobot_drake.messages import Immutable
+
 
 @dataclass(frozen=True)
-class CrowdSnapshot:
+class CrowdSnapshot(Immutable):
     """Active pedestrians as circles and service vehicles as oriented boxes.
 
     ``people``: (P, 3) rows of (x, y, radius); ``people_vel``: (P, 2).
