@@ -100,6 +100,8 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
             bar.refresh()
             if finished and abs(_speed(loop, root)) < STOPPED_MPS:
                 reason = "finished"
+                bar.n = bar.total
+                bar.refresh()
                 break
     finally:
         bar.close()
