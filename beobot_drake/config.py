@@ -167,7 +167,8 @@ class CrowdConfig:
 
     # People per metre of road; 0 or negative takes the Table I value.
     density_per_m: float = -1.0
-    pool_size: int = 40
+    # 60 bodies cover LIBR high (0.97 people/m over ~60 m of road in range).
+    pool_size: int = 60
     vehicle_pool_size: int = 2
     spawn_radius_m: float = 30.0
     walking_speed_mean: float = 1.3
