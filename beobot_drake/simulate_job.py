@@ -135,6 +135,10 @@ def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
         "collisions_not_at_fault": clog.count(robot_at_fault=False),
         "finished": facts["stop_reason"] == "finished", "stop_reason": facts["stop_reason"],
         "oracles": list(scenario.oracles),
+        "collision_events": [
+            {"time_s": round(e.time, 3), "other": e.other, "kind": e.kind,
+             "robot_speed_mps": round(e.robot_speed, 3), "robot_at_fault": e.robot_at_fault}
+            for e in clog.events],
         "camera_frames": len(loop.trace.released("camera")),
         "lrf_scans": len(loop.trace.released("lrf")),
     }

@@ -56,15 +56,41 @@ class RouteFollower:
         v = min(v, 0.35 / max(abs(curvature), 1e-6), 0.1 + 0.4 * remaining)
         if bx < 0:  # target behind: turn in place towards it
             return DriveDecision(0.0, float(np.sign(by) or 1.0) * 0.6, s, False, False)
-        blocked = obstacle_xy is not None and _in_corridor(obstacle_xy, v)
-        if blocked:
-            v = 0.0
+        if obstacle_xy is not None and len(obstacle_xy):
+            v = min(v, _speed_for_clearance(obstacle_xy))
         return DriveDecision(float(v), float(np.clip(v * curvature, -0.8, 0.8)), s, False,
-                             blocked)
+                             v == 0.0)
 
 
-def _in_corridor(points: np.ndarray, v: float) -> bool:
-    """Anything in a 0.45 m half-width corridor ahead of the 60 cm robot (§3.2)?"""
-    reach = 0.55 + 1.2 + 1.5 * v
+# The 60 cm robot's front bumper is 0.30 m ahead of its centre (§3.2).
+FRONT_M = 0.30
+CORRIDOR_HALF_WIDTH_M = 0.45
+STOP_GAP_M = 0.6
+APPROACH_GAIN = 0.5
+# Below this a driver stops rather than creeps into someone.
+MIN_CREEP_SPEED = 0.1
+CAUTION_HALF_WIDTH_M = 1.0
+CAUTION_GAP_M = 2.0
+CAUTION_SPEED = 0.35
+
+
+def _speed_for_clearance(points: np.ndarray) -> float:
+    """Speed limit from laser points (body frame), as a careful human driver slows.
+
+    In the robot's own corridor the speed falls linearly with the gap to the
+    nearest point, and the driver stops once that allows less than
+    ``MIN_CREEP_SPEED``; anyone close beside the path caps the speed at
+    ``CAUTION_SPEED``.
+    """
     px, py = points[:, 0], points[:, 1]
-    return bool(np.any((px > 0.0) & (px < reach) & (np.abs(py) < 0.45)))
+    gap = px - FRONT_M
+    ahead = gap > -0.1
+    in_path = ahead & (np.abs(py) < CORRIDOR_HALF_WIDTH_M)
+    limit = np.inf
+    if np.any(in_path):
+        limit = APPROACH_GAIN * (float(np.min(gap[in_path])) - STOP_GAP_M)
+        if limit < MIN_CREEP_SPEED:
+            return 0.0
+    if np.any(ahead & (np.abs(py) < CAUTION_HALF_WIDTH_M) & (gap < CAUTION_GAP_M)):
+        limit = min(limit, CAUTION_SPEED)
+    return limit

@@ -88,6 +88,10 @@ LANE_SPEED_MAX = 0.4
 # only part of the robot's width, so the robot must still avoid.
 ASIDE_SPEED = 1.0
 ASIDE_RAMP_M = 1.5
+# A robot standing still is an obstacle people see coming: they walk around it
+# from as far as they would around anything in their way, not at the last moment.
+STOPPED_ROBOT_SPEED = 0.1
+STOPPED_ROBOT_REACTION_M = 4.0
 MIN_CLOSING_SPEED = 0.05
 # People step aside for each other earlier but more gently than for the robot,
 # and a light repulsion A exp(-gap / B) keeps them from overlapping.
@@ -531,6 +535,12 @@ class CrowdModel:
         radius = np.concatenate([[ROBOT_RADIUS_M], np.full(int(on.sum()), VEHICLE_RADIUS_M)])
         return pos, vel, radius
 
+    def _robot_reaction(self, robot_v: np.ndarray) -> float:
+        """Late for a moving robot (it must still avoid people), early for a stopped one."""
+        if np.hypot(robot_v[0], robot_v[1]) < STOPPED_ROBOT_SPEED:
+            return max(self.reaction_distance_m, STOPPED_ROBOT_REACTION_M)
+        return self.reaction_distance_m
+
     def _step_people(self, state: np.ndarray, dt: float, robot: np.ndarray,
                      robot_v: np.ndarray, rng: np.random.Generator) -> None:
         ppl = self.people(state)
@@ -574,7 +584,8 @@ class CrowdModel:
         movers = _Movers(
             pos=np.vstack([o_pos, pos]), vel=np.vstack([o_vel, vel]),
             shrink=np.concatenate([o_rad - ROBOT_RADIUS_M, np.zeros(n_p)]),
-            reaction=np.concatenate([np.full(n_o, self.reaction_distance_m),
+            reaction=np.concatenate([[self._robot_reaction(robot_v)],
+                                     np.full(n_o - 1, self.reaction_distance_m),
                                      np.full(n_p, PP_REACTION_M)]),
             speed=np.concatenate([np.full(n_o, ASIDE_SPEED), np.full(n_p, PP_ASIDE_SPEED)]),
             ramp=np.concatenate([np.full(n_o, ASIDE_RAMP_M), np.full(n_p, PP_ASIDE_RAMP_M)]))
