@@ -38,6 +38,7 @@ from beobot_drake.world.crowd import (
     V_Y,
     V_YAW,
     VEHICLE_HALF_LENGTH_M,
+    VEHICLE_YIELD_EXTRA_M,
     CrowdModel,
     table1_density,
 )
@@ -196,7 +197,7 @@ def test_people_step_aside_late():
     assert dist.min() > ROBOT_RADIUS_M + PERSON_RADIUS_M
 
 
-def test_service_vehicle_keeps_edge_and_stops_for_robot():
+def test_service_vehicle_keeps_edge_and_yields_to_a_waiting_robot():
     model = CrowdModel(STRAIGHT, density_per_m=0.0, vehicle_density_per_m=0.05,
                        vehicle_pool_size=1)
     state = model.initial_state(np.random.default_rng(0), robot_xy=np.zeros(2))
@@ -205,11 +206,15 @@ def test_service_vehicle_keeps_edge_and_stops_for_robot():
     assert veh[0, V_ACTIVE] == 1.0 and abs(abs(veh[0, V_Y]) - 2.6) < 1e-9
     # Put the robot in the cart's lane, 12 m ahead of it.
     robot = veh[0, [V_X, V_Y]] + np.array([12.0 * math.cos(veh[0, V_YAW]), 0.0])
+    gaps = []
     for _ in range(300):
         state = model.step(state, DT, robot, 0.0, 0.0)
-    veh = model.vehicles(state)
-    front_gap = abs(robot[0] - veh[0, V_X]) - VEHICLE_HALF_LENGTH_M
-    assert veh[0, V_SPEED] < 1e-6 and 0.5 < front_gap < 4.5
+        veh = model.vehicles(state)
+        gaps.append(abs(robot[0] - veh[0, V_X]) - VEHICLE_HALF_LENGTH_M)
+    # It stops short of the waiting robot, then backs off so the robot can pass.
+    assert min(gaps) > 0.5
+    assert veh[0, V_SPEED] <= 0.0
+    assert gaps[-1] > min(gaps) + 1.0 and gaps[-1] < 4.5 + VEHICLE_YIELD_EXTRA_M + 0.5
 
 
 def camera_diagram(model):

@@ -107,6 +107,8 @@ VEHICLE_SPEED_MIN = 0.8
 # Gap between the cart's side and the road edge.
 VEHICLE_EDGE_GAP_M = 0.3
 VEHICLE_ACCEL = 1.0
+VEHICLE_YIELD_SPEED = 0.3
+VEHICLE_YIELD_EXTRA_M = 2.0
 VEHICLE_YAW_RATE = 0.8
 VEHICLE_LOOKAHEAD_M = 3.0
 # A cart stops when anything is this far ahead of its front bumper, in its lane.
@@ -515,7 +517,7 @@ class CrowdModel:
             state[H_U_PEOPLE], state[H_U_VEHICLES] = rng.random(2)
         robot_vel = float(robot_v) * np.array([math.cos(robot_yaw), math.sin(robot_yaw)])
         self._step_people(state, dt, robot, robot_vel, rng)
-        self._step_vehicles(state, dt, robot, rng)
+        self._step_vehicles(state, dt, robot, float(robot_v), rng)
         length = self.roads.length_within(robot, self.spawn_radius_m)
         self._spawn_people(state, robot, robot_vel, length, rng)
         self._spawn_vehicles(state, robot, robot_vel, length, rng)
@@ -618,7 +620,7 @@ class CrowdModel:
         ppl[act] = rows
 
     def _step_vehicles(self, state: np.ndarray, dt: float, robot: np.ndarray,
-                       rng: np.random.Generator) -> None:
+                       robot_speed: float, rng: np.random.Generator) -> None:
         veh = self.vehicles(state)
         act = np.flatnonzero(veh[:, V_ACTIVE] > 0.5)
         if len(act) == 0:
@@ -641,9 +643,19 @@ class CrowdModel:
         rel = others[None, :, :] - pos[:, None, :]
         fwd = rel[..., 0] * h[:, None, 0] + rel[..., 1] * h[:, None, 1]
         lat = rel[..., 1] * h[:, None, 0] - rel[..., 0] * h[:, None, 1]
-        blocked = np.any((fwd > 0.1) & (fwd < VEHICLE_HALF_LENGTH_M + VEHICLE_BRAKE_DIST_M)
-                         & (np.abs(lat) < VEHICLE_BRAKE_HALF_WIDTH_M), axis=1)
-        want = np.where(blocked, 0.0, rows[:, V_CRUISE])
+        in_lane = (fwd > 0.1) & (np.abs(lat) < VEHICLE_BRAKE_HALF_WIDTH_M)
+        blocked = np.any(in_lane & (fwd < VEHICLE_HALF_LENGTH_M + VEHICLE_BRAKE_DIST_M), axis=1)
+        # A cart facing a waiting robot backs off until it is well clear:
+        # stopping alone would deadlock with a robot that waits for the cart.
+        # It backs straight out, over a wider zone than it brakes for, so that
+        # turning while reversing cannot swing it back into the robot's path.
+        yields = ((abs(robot_speed) < STOPPED_ROBOT_SPEED) & (fwd[:, 0] > 0.1)
+                  & (np.abs(lat[:, 0]) < VEHICLE_BRAKE_HALF_WIDTH_M + VEHICLE_YIELD_EXTRA_M)
+                  & (fwd[:, 0] < VEHICLE_HALF_LENGTH_M + VEHICLE_BRAKE_DIST_M
+                     + VEHICLE_YIELD_EXTRA_M))
+        yaw = np.where(yields, rows[:, V_YAW], yaw)
+        h = np.column_stack([np.cos(yaw), np.sin(yaw)])
+        want = np.where(yields, -VEHICLE_YIELD_SPEED, np.where(blocked, 0.0, rows[:, V_CRUISE]))
         dv = VEHICLE_ACCEL * dt
         speed = rows[:, V_SPEED] + np.minimum(np.maximum(want - rows[:, V_SPEED], -dv), dv)
         pos = pos + speed[:, None] * h * dt
