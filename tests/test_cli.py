@@ -67,3 +67,12 @@ def test_bad_scenario_file_names_the_file(tmp_path, capsys):
     assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "bad.yaml" in err and "fov_deg" in err and "wide" in err
+
+
+def test_record_writes_a_static_meshcat_replay(tmp_path, capsys):
+    html = tmp_path / "replay" / "run.html"
+    assert main(["simulate", "--duration", "1", "--no-progress", "--out", str(tmp_path / "o"),
+                 "--record", str(html), "--set", "station.camera.enabled=false"]) == 0
+    text = html.read_text()
+    assert len(text) > 100_000 and "meshcat" in text.lower()
+    assert str(html) in capsys.readouterr().out
