@@ -194,10 +194,7 @@ class TopologicalMap:
         self.segments = {s.id: s for s in segments}
         self.routes = routes
         self._node_index = {n.id: i for i, n in enumerate(nodes)}
-        self.incident: dict[str, list[str]] = {n.id: [] for n in nodes}
-        for e in edges:
-            self.incident[e.a].append(e.id)
-            self.incident[e.b].append(e.id)
+        self.incident = _incident(self.nodes, edges)
         n = len(nodes)
         rows = [self._node_index[e.a] for e in edges] + [self._node_index[e.b] for e in edges]
         cols = [self._node_index[e.b] for e in edges] + [self._node_index[e.a] for e in edges]
@@ -371,6 +368,22 @@ def _build_route(name: str, start: str, goal: str, seg_ids: list[str], m_nodes: 
                  widths, np.array(seg_s), tuple(inters))
 
 
+def _incident(nodes, edges) -> dict[str, list[str]]:
+    """Edge ids meeting at each node."""
+    out: dict[str, list[str]] = {n: [] for n in nodes}
+    for e in edges:
+        out[e.a].append(e.id)
+        out[e.b].append(e.id)
+    return out
+
+
+def _require_known(rd: FieldReader, refs: dict[str, str], known: dict, what: str) -> None:
+    """Raise naming the field of the first reference to an undefined ``what``."""
+    for field_path, ref in refs.items():
+        if ref not in known:
+            raise rd.fail(field_path, ref, f"unknown {what}")
+
+
 def topological_map_from_dict(data: dict, source: str) -> TopologicalMap:
     """Validate a parsed map document; errors name ``source``, the field path and the value."""
     rd = FieldReader(source, TopologicalMapError)
@@ -389,9 +402,7 @@ def topological_map_from_dict(data: dict, source: str) -> TopologicalMap:
         d = rd.mapping(item, p)
         eid = rd.unique_id(d, "id", p, set(edges))
         a, b = rd.string(d, "from", p), rd.string(d, "to", p)
-        for key, nid in (("from", a), ("to", b)):
-            if nid not in nodes:
-                raise rd.fail(f"{p}.{key}", nid, "unknown node")
+        _require_known(rd, {f"{p}.from": a, f"{p}.to": b}, nodes, "node")
         if a == b:
             raise rd.fail(f"{p}.to", b, "an edge must join two different nodes")
         length = rd.number(d, "length", p, lo=1e-3)
@@ -406,31 +417,23 @@ def topological_map_from_dict(data: dict, source: str) -> TopologicalMap:
         d = rd.mapping(item, p)
         sid = rd.unique_id(d, "id", p, set(segments))
         eids = rd.items(d, "edges", p)
-        for j, eid in enumerate(eids):
-            if eid not in edges:
-                raise rd.fail(f"{p}.edges[{j}]", eid, "unknown edge")
+        _require_known(rd, {f"{p}.edges[{j}]": e for j, e in enumerate(eids)}, edges, "edge")
         if len(set(eids)) != len(eids):
             raise rd.fail(f"{p}.edges", eids, "an edge appears twice")
         seg_nodes = _orient_segment(rd, sid, eids, edges, p)
         segments[sid] = Segment(sid, tuple(eids), seg_nodes,
                                 float(sum(edges[e].length for e in eids)))
-    incident: dict[str, list[str]] = {n: [] for n in nodes}
-    for e in edges.values():
-        incident[e.a].append(e.id)
-        incident[e.b].append(e.id)
+    incident = _incident(nodes, edges.values())
     routes: dict[str, Route] = {}
     for i, item in enumerate(rd.items(data, "routes", "<top>", allow_empty=True)):
         p = f"routes[{i}]"
         d = rd.mapping(item, p)
         name = rd.unique_id(d, "name", p, set(routes))
         start, goal = rd.string(d, "start", p), rd.string(d, "goal", p)
-        for key, nid in (("start", start), ("goal", goal)):
-            if nid not in nodes:
-                raise rd.fail(f"{p}.{key}", nid, "unknown node")
+        _require_known(rd, {f"{p}.start": start, f"{p}.goal": goal}, nodes, "node")
         seg_ids = rd.items(d, "segments", p)
-        for j, sid in enumerate(seg_ids):
-            if sid not in segments:
-                raise rd.fail(f"{p}.segments[{j}]", sid, "unknown segment")
+        _require_known(rd, {f"{p}.segments[{j}]": x for j, x in enumerate(seg_ids)}, segments,
+                       "segment")
         routes[name] = _build_route(name, start, goal, seg_ids, nodes, edges, segments,
                                     incident, rd, p)
     return TopologicalMap(list(nodes.values()), list(edges.values()), list(segments.values()),
