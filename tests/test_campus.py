@@ -313,6 +313,27 @@ def _tree_bytes(root: Path) -> dict[str, bytes]:
             if p.is_file()}
 
 
+def test_segment_meshes_stay_near_their_roads(campus):
+    """No vertex of a segment's mesh lies far from the road network.
+
+    Guards the junction trims: two nearly collinear edges of different widths
+    once pushed a junction patch (road surface) 190-430 km out along a stub."""
+    nodes = np.array([campus.topo.xy(n) for n in campus.topo.nodes])
+    lo, hi = nodes.min(axis=0) - 100.0, nodes.max(axis=0) + 100.0
+    for path in sorted((CAMPUS_DIR / "meshes").glob("*.gltf")):
+        if path.stem == "ground":
+            continue
+        doc = json.loads(path.read_text())
+        for prim in doc["meshes"][0]["primitives"]:
+            acc = doc["accessors"][prim["attributes"]["POSITION"]]
+            # glTF is y-up: world (x, y) is (x, -z).
+            xmin, xmax = acc["min"][0], acc["max"][0]
+            ymin, ymax = -acc["max"][2], -acc["min"][2]
+            assert lo[0] <= xmin and xmax <= hi[0] and lo[1] <= ymin and ymax <= hi[1], \
+                f"{path.name} material {prim['material']}: x {xmin:.0f}..{xmax:.0f}, " \
+                f"y {ymin:.0f}..{ymax:.0f} outside {lo.round()}..{hi.round()}"
+
+
 def test_generator_is_deterministic_and_committed_output_is_current(tmp_path):
     first = _tree_bytes(generate_campus(tmp_path / "a").source.parent)
     second = _tree_bytes(generate_campus(tmp_path / "b").source.parent)

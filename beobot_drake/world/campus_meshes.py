@@ -36,6 +36,11 @@ LINE_W = 0.12
 LINE_INSET = 0.3
 GROUND_CELL = 5.0
 GROUND_REACH = 55.0
+# Two edges within this angle of a straight line continue one road: their
+# strips butt at the node and need no trim (the corner formula's sin(angle)
+# denominator would otherwise push the trim, and the junction patch, out by
+# hundreds of kilometres when their widths differ).
+STRAIGHT_THROUGH_SIN = math.sin(math.radians(5.0))
 BASE_MARGIN = 1500.0
 ATLAS_WIDTH = 2048
 ATLAS_MAX_HEIGHT = 2048
@@ -206,7 +211,7 @@ def _trims(campus: Campus) -> dict[tuple[str, str], float]:
                     continue
                 cosa = float(np.clip(dirs[i] @ dirs[j], -1.0, 1.0))
                 sina = math.sqrt(max(0.0, 1.0 - cosa * cosa))
-                if sina < 1e-6:
+                if sina < STRAIGHT_THROUGH_SIN:
                     continue
                 t = max(t, (halves[j] + halves[i] * cosa) / sina)
             trims[(eid, nid)] = t
