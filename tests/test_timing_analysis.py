@@ -227,6 +227,8 @@ def test_compute_vs_declared(trace, run_dir):
     assert c["path_planner"].latency_kind == "measured"
     assert np.isnan(c["grid_map"].declared_s)  # not in the schedule
     assert c["odometry"].wall.count == 0  # scheduled, never triggered
+    # Declared 0 ms (instantaneous): no "over declared" fraction, even with wall time.
+    assert c["camera"].wall.count > 0 and np.isnan(c["camera"].frac_over)
 
 
 def _png(path: Path) -> np.ndarray:

@@ -128,8 +128,7 @@ def compute_vs_declared(trace: Trace,
         wall = trace.wall_s[rows]
         entry = schedule.get(module)
         declared = entry.latency_s if entry is not None else math.nan
-        over = float(np.mean(wall > declared)) if wall.size and math.isfinite(declared) \
-            else math.nan
+        over = float(np.mean(wall > declared)) if wall.size and declared > 0 else math.nan
         kind = entry.latency_kind if entry is not None else ""
         stats[module] = ComputeStats(kind, declared, summarize(wall), over)
     return stats
