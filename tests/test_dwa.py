@@ -151,40 +151,66 @@ def test_free_space_turns_toward_the_target_and_speeds_up():
     assert behind.v < 0.1 and behind.omega > 0.5  # turn (almost) in place first
 
 
+class DelayedWheels:
+    """A fine (1 ms) Euler plant of the wheels behind the DWA's execution delay.
+
+    Commands sent at time t take effect at t + execution_delay_s; each wheel
+    follows its target with the motor time constant and acceleration limit."""
+
+    def __init__(self, v0: float) -> None:
+        self.wl = self.wr = v0
+        self.x = self.y = self.th = 0.0
+        self.target, self.pending = (v0, v0), []
+
+    def speeds(self) -> tuple[float, float]:
+        return 0.5 * (self.wl + self.wr), (self.wr - self.wl) / (2 * ROBOT.half_track)
+
+    def command(self, t: float, v: float, omega: float) -> None:
+        self.pending.append((t + CFG.execution_delay_s, (v, omega)))
+
+    def advance(self, t: float, on_step) -> None:
+        """Advance one 50 ms DWA period from t, calling ``on_step(tj, v)`` every 1 ms."""
+        b, tau, a = ROBOT.half_track, ROBOT.motor_time_constant, ROBOT.max_wheel_accel
+        for j in range(50):
+            tj = t + j * 1e-3
+            if self.pending and self.pending[0][0] <= tj:
+                v, om = self.pending.pop(0)[1]
+                self.target = (v - om * b, v + om * b)
+            self.wl += np.clip((self.target[0] - self.wl) / tau, -a, a) * 1e-3
+            self.wr += np.clip((self.target[1] - self.wr) / tau, -a, a) * 1e-3
+            v, om = self.speeds()
+            self.x += v * math.cos(self.th) * 1e-3
+            self.y += v * math.sin(self.th) * 1e-3
+            self.th += om * 1e-3
+            on_step(tj, v)
+
+
 def drive_at(obstacles: np.ndarray, target_heading: float, seconds: float = 4.0):
-    """Closed loop: the DWA at 20 Hz on a fine Euler plant with the execution delay.
+    """Closed loop: the DWA at 20 Hz on ``DelayedWheels``.
 
     Returns the smallest footprint gap to ``obstacles`` (m) and the final speed.
     """
     dw = DynamicWindow(ROBOT, CFG)
-    b, tau, a = ROBOT.half_track, ROBOT.motor_time_constant, ROBOT.max_wheel_accel
-    wl = wr = 0.6
-    x = y = th = 0.0
-    sent, pending, gap = (0.6, 0.0), [], math.inf
+    plant = DelayedWheels(0.6)
+    sent, gap = (0.6, 0.0), [math.inf]
+
+    def measure(_tj: float, _v: float) -> None:
+        c, s = math.cos(plant.th), math.sin(plant.th)
+        u = c * (obstacles[:, 0] - plant.x) + s * (obstacles[:, 1] - plant.y)
+        w = -s * (obstacles[:, 0] - plant.x) + c * (obstacles[:, 1] - plant.y)
+        ex = np.maximum(np.abs(u) - ROBOT.length / 2, 0)
+        ey = np.maximum(np.abs(w) - ROBOT.width / 2, 0)
+        gap[0] = min(gap[0], float(np.hypot(ex, ey).min()))
+
     for k in range(int(seconds / 0.05)):
         t = 0.05 * k
-        v0, w0 = 0.5 * (wl + wr), (wr - wl) / (2 * b)
-        res = dw.choose(obstacles - [x, y], v0, w0, sent, th, target_heading, 0.85)
+        v0, w0 = plant.speeds()
+        res = dw.choose(obstacles - [plant.x, plant.y], v0, w0, sent, plant.th,
+                        target_heading, 0.85)
         sent = (res.v, res.omega)
-        pending.append((t + CFG.execution_delay_s, sent))
-        for j in range(50):
-            tj = t + j * 1e-3
-            if pending and pending[0][0] <= tj:
-                active = pending.pop(0)[1]
-                tl, tr = active[0] - active[1] * b, active[0] + active[1] * b
-            elif k == 0 and j == 0:
-                tl = tr = 0.6
-            wl += np.clip((tl - wl) / tau, -a, a) * 1e-3
-            wr += np.clip((tr - wr) / tau, -a, a) * 1e-3
-            v, om = 0.5 * (wl + wr), (wr - wl) / (2 * b)
-            x, y, th = x + v * math.cos(th) * 1e-3, y + v * math.sin(th) * 1e-3, th + om * 1e-3
-            c, s = math.cos(th), math.sin(th)
-            u = c * (obstacles[:, 0] - x) + s * (obstacles[:, 1] - y)
-            w = -s * (obstacles[:, 0] - x) + c * (obstacles[:, 1] - y)
-            ex = np.maximum(np.abs(u) - ROBOT.length / 2, 0)
-            ey = np.maximum(np.abs(w) - ROBOT.width / 2, 0)
-            gap = min(gap, float(np.hypot(ex, ey).min()))
-    return gap, 0.5 * (wl + wr)
+        plant.command(t, *sent)
+        plant.advance(t, measure)
+    return gap[0], plant.speeds()[0]
 
 
 def test_driving_at_obstacles_never_touches_them():
@@ -245,42 +271,34 @@ def head_on(with_movers: bool, lateral: float = 0.1, seconds: float = 4.0):
     ``with_movers`` its true motion too. Returns the robot's speed at each
     contact it drives into (the collision log's rule) and its final speed."""
     dw = DynamicWindow(ROBOT, CFG)
-    b, tau, a = ROBOT.half_track, ROBOT.motor_time_constant, ROBOT.max_wheel_accel
     ring = np.linspace(0, 2 * np.pi, 24, endpoint=False)
     p0, pv, pr = np.array([4.5, lateral]), np.array([-1.3, 0.0]), 0.25
-    wl = wr = 0.8
-    x = y = th = 0.0
-    sent, pending, faults, touching = (0.8, 0.0), [], [], False
+    plant = DelayedWheels(0.8)
+    sent, faults, touching = (0.8, 0.0), [], [False]
+
+    def check_contact(tj: float, v: float) -> None:
+        c, s = math.cos(plant.th), math.sin(plant.th)
+        pc = p0 + pv * (tj + 1e-3)
+        dx, dy = pc[0] - plant.x, pc[1] - plant.y
+        u, w = c * dx + s * dy, -s * dx + c * dy
+        inside = math.hypot(max(abs(u) - 0.3, 0.0), max(abs(w) - 0.3, 0.0)) < pr
+        if inside and not touching[0] and abs(v) > 0.05 and v * u > 0.0:
+            faults.append(abs(v))
+        touching[0] = inside
+
     for k in range(int(seconds / 0.05)):
         t = 0.05 * k
         centre = p0 + pv * t
         outline = centre + pr * np.c_[np.cos(ring), np.sin(ring)]
-        movers = (MovingObstacles((centre - [x, y])[None], pv[None], np.array([0.3]))
-                  if with_movers else MovingObstacles())
-        v0, w0 = 0.5 * (wl + wr), (wr - wl) / (2 * b)
-        obstacles = np.zeros((0, 2)) if with_movers else outline - [x, y]
-        res = dw.choose(obstacles, v0, w0, sent, th, 0.0, 0.85, movers)
+        movers = (MovingObstacles((centre - [plant.x, plant.y])[None], pv[None],
+                                  np.array([0.3])) if with_movers else MovingObstacles())
+        v0, w0 = plant.speeds()
+        obstacles = np.zeros((0, 2)) if with_movers else outline - [plant.x, plant.y]
+        res = dw.choose(obstacles, v0, w0, sent, plant.th, 0.0, 0.85, movers)
         sent = (res.v, res.omega)
-        pending.append((t + CFG.execution_delay_s, sent))
-        for j in range(50):
-            tj = t + j * 1e-3
-            if pending and pending[0][0] <= tj:
-                active = pending.pop(0)[1]
-                tl, tr = active[0] - active[1] * b, active[0] + active[1] * b
-            elif k == 0 and j == 0:
-                tl = tr = 0.8
-            wl += np.clip((tl - wl) / tau, -a, a) * 1e-3
-            wr += np.clip((tr - wr) / tau, -a, a) * 1e-3
-            v, om = 0.5 * (wl + wr), (wr - wl) / (2 * b)
-            x, y, th = x + v * math.cos(th) * 1e-3, y + v * math.sin(th) * 1e-3, th + om * 1e-3
-            c, s = math.cos(th), math.sin(th)
-            pc = p0 + pv * (tj + 1e-3)
-            u, w = c * (pc[0] - x) + s * (pc[1] - y), -s * (pc[0] - x) + c * (pc[1] - y)
-            inside = math.hypot(max(abs(u) - 0.3, 0.0), max(abs(w) - 0.3, 0.0)) < pr
-            if inside and not touching and abs(v) > 0.05 and v * u > 0.0:
-                faults.append(abs(v))
-            touching = inside
-    return faults, 0.5 * (wl + wr)
+        plant.command(t, *sent)
+        plant.advance(t, check_contact)
+    return faults, plant.speeds()[0]
 
 
 def test_a_head_on_walker_is_hit_when_static_and_yielded_to_when_moving():
