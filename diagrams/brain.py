@@ -116,7 +116,8 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
                            trace=trace, seed=seed),
             RoadTrackingSystem(timing=timing("road_tracking", road.tracking.timing),
                                config=road, trace=trace, seed=seed),
-            RoadHeadingSystem(timing=timing("road_heading", road.heading.timing), config=road,
+            RoadHeadingSystem(timing=timing("road_heading", road.heading.timing),
+                              camera_fov_deg=s.station.camera.fov_deg, config=road,
                               trace=trace, seed=seed)]
     if "location" in s.oracles:
         mods.append(OracleLocation(route=route,

@@ -27,14 +27,15 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadHeadingSystem(TimedModule):
-    def __init__(self, *, timing: Timing, config: RoadConfig | None = None,
-                 trace: TimingTrace | None = None, seed: int = 0) -> None:
+    def __init__(self, *, timing: Timing, camera_fov_deg: float,
+                 config: RoadConfig | None = None, trace: TimingTrace | None = None,
+                 seed: int = 0) -> None:
         super().__init__(name="road_heading", timing=timing, subsystem="road",
                          output_name="road_estimate", model_value=None, trace=trace, seed=seed,
                          release_event=False)
         cfg = config or RoadConfig()
         validate_road_config(cfg)
-        self._estimator = RoadHeadingEstimator(cfg.heading, cfg.geometry.fov_deg)
+        self._estimator = RoadHeadingEstimator(cfg.heading, camera_fov_deg)
         self.DeclareTimedAbstractInput("imu")
         self.DeclareTimedAbstractInput("road_lines")
 

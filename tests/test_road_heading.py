@@ -6,13 +6,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from beobot_drake.config import CameraConfig
 from beobot_drake.messages import ImuReading
 from beobot_drake.perception.road.heading_filter import (
     HeadingFilterState,
     update_heading_filter,
     wrap,
 )
-from beobot_drake.perception.road.road_config import HeadingConfig, RoadConfig
+from beobot_drake.perception.road.road_config import HeadingConfig
 from beobot_drake.perception.road.road_heading import (
     LateralLock,
     RoadHeadingEstimator,
@@ -186,8 +187,7 @@ def test_a_drifting_deviation_does_not_reset_the_lock() -> None:
 # ---- the estimator step -----------------------------------------------------------
 
 def test_estimator_is_invalid_until_stable_then_outputs_eq7() -> None:
-    cfg = RoadConfig()
-    est = RoadHeadingEstimator(EXACT, cfg.geometry.fov_deg)
+    est = RoadHeadingEstimator(EXACT, CameraConfig().fov_deg)
     state = RoadHeadingState()
     yaw, rel = 0.7, math.radians(-6.0)
     u = CX - FX * math.tan(rel)

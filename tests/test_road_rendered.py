@@ -87,8 +87,9 @@ def single_frames(world, renderer):
 
 
 def test_full_pipeline_vp_and_heading_on_straight_roads(single_frames) -> None:
-    intrinsics = RoadHeadingEstimator(HeadingConfig(), CFG.geometry.fov_deg)
-    paper = RoadHeadingEstimator(HeadingConfig(vp_angle_mode="paper"), CFG.geometry.fov_deg)
+    intrinsics = RoadHeadingEstimator(HeadingConfig(), CameraConfig().fov_deg)
+    paper = RoadHeadingEstimator(HeadingConfig(vp_angle_mode="paper"),
+                                 CameraConfig().fov_deg)
     vp_err, heading_err, paper_err = [], [], []
     for rgb, yaw, road_dir in single_frames:
         road = recognize_road(compute_edge_map(rgb, 0.0, CFG.canny), CFG.geometry, CFG.full,
@@ -184,7 +185,8 @@ def test_road_modules_run_at_fig10_rates_and_estimate_the_road(world, renderer) 
     full = b.AddSystem(RoadFullSystem(timing=timing["road_full"], config=CFG, trace=trace))
     track = b.AddSystem(RoadTrackingSystem(timing=timing["road_tracking"], config=CFG,
                                            trace=trace))
-    head = b.AddSystem(RoadHeadingSystem(timing=timing["road_heading"], config=CFG,
+    head = b.AddSystem(RoadHeadingSystem(timing=timing["road_heading"],
+                                         camera_fov_deg=CameraConfig().fov_deg, config=CFG,
                                          trace=trace))
     b.Connect(cam.GetOutputPort("camera_image"), canny.GetInputPort("camera_image"))
     b.Connect(canny.GetOutputPort("edge_map"), full.GetInputPort("edge_map"))

@@ -24,12 +24,13 @@ VP_ANGLE_MODES = ("intrinsics", "paper")
 
 @dataclass
 class RoadGeometryConfig:
-    """Image geometry every stage shares: calibrated horizon and the lens (§3.2.1)."""
+    """Image geometry every stage shares: the calibrated horizon (§3.2.1).
+
+    The lens' field of view is the camera's own (``station.camera.fov_deg``).
+    """
 
     horizon_row: float = 119.5
     support_offset_px: float = 20.0
-    # Horizontal field of view of the lens (§3.2.1: "a standard 60 deg lens").
-    fov_deg: float = 60.0
 
     @property
     def support_row(self) -> float:
@@ -222,8 +223,6 @@ def validate_road_config(config: RoadConfig, source: str = "road") -> None:
     if config.heading.vp_angle_mode not in VP_ANGLE_MODES:
         raise bad("heading.vp_angle_mode", config.heading.vp_angle_mode,
                   f"must be one of {', '.join(VP_ANGLE_MODES)}")
-    if not 0.0 < config.geometry.fov_deg < 170.0:
-        raise bad("geometry.fov_deg", config.geometry.fov_deg, "must be in (0, 170)")
     t = config.tracking
     if t.step_px <= 0 or t.search_px < 0:
         raise bad("tracking.step_px", (t.search_px, t.step_px),
