@@ -25,10 +25,19 @@ about 100 triangles (trousers, shirt in a per-person colour, head) for
 perception and illustration, plus a proximity-only cylinder named
 ``person_<i>``; a cart is one box (``vehicle_<i>``). Inactive members are
 parked 100 m below ground, so they neither render nor collide.
+
+RenderEngineVtk draws one actor per mesh material, so a person has a single
+material: its shirt, trousers and skin colours are the three texels of a 3 x 1
+texture, and every face's texture coordinate sits on the centre of its
+colour's texel, which any texture filter returns unblended. The texels are
+sRGB-encoded because the campus's glTF switches the whole VTK scene to PBR
+shading, which samples textures as sRGB; in a scene with no glTF and no
+``force_to_pbr`` (Phong shading) people would render lighter than their palette.
 """
 
 import math
 
+import cv2
 import numpy as np
 from pydrake.common import MemoryFile
 from pydrake.common.value import Value
@@ -85,11 +94,16 @@ SKINS = ((0.96, 0.80, 0.69), (0.78, 0.57, 0.44), (0.45, 0.30, 0.22))
 CART_COLOUR = (0.92, 0.92, 0.88)
 
 
+# Texel order of a person's texture: each face samples the centre of one texel.
+PERSON_PARTS = ("shirt", "trousers", "skin")
+
+
 def _person_obj() -> str:
     """OBJ text of a low-poly person standing on z = 0: prism body, 8 x 4 sphere head."""
     v: list[tuple[float, float, float]] = []
     vn: list[tuple[float, float, float]] = []
-    faces: list[tuple[str, list[tuple[int, int]]]] = []
+    faces: list[tuple[int, list[tuple[int, int]]]] = []
+    shirt, trousers, skin = (PERSON_PARTS.index(p) for p in ("shirt", "trousers", "skin"))
 
     def vertex(p, n) -> tuple[int, int]:
         v.append(tuple(p))
@@ -97,20 +111,20 @@ def _person_obj() -> str:
         return len(v), len(vn)
 
     angles = 2.0 * math.pi * np.arange(BODY_SIDES) / BODY_SIDES
-    for mat, z0, z1 in (("trousers", 0.0, WAIST_Z_M), ("shirt", WAIST_Z_M, SHOULDER_Z_M)):
+    for part, z0, z1 in ((trousers, 0.0, WAIST_Z_M), (shirt, WAIST_Z_M, SHOULDER_Z_M)):
         for k in range(BODY_SIDES):
             j = (k + 1) % BODY_SIDES
             ring = [(a, z) for a, z in ((angles[k], z0), (angles[j], z0), (angles[j], z1),
                                         (angles[k], z1))]
             quad = [vertex((PERSON_RADIUS_M * math.cos(a), PERSON_RADIUS_M * math.sin(a), z),
                            (math.cos(a), math.sin(a), 0.0)) for a, z in ring]
-            faces += [(mat, [quad[0], quad[1], quad[2]]), (mat, [quad[0], quad[2], quad[3]])]
-    for mat, z, up in (("trousers", 0.0, -1.0), ("shirt", SHOULDER_Z_M, 1.0)):
+            faces += [(part, [quad[0], quad[1], quad[2]]), (part, [quad[0], quad[2], quad[3]])]
+    for part, z, up in ((trousers, 0.0, -1.0), (shirt, SHOULDER_Z_M, 1.0)):
         cap = [vertex((PERSON_RADIUS_M * math.cos(a), PERSON_RADIUS_M * math.sin(a), z),
                       (0.0, 0.0, up)) for a in angles]
         for k in range(1, BODY_SIDES - 1):
             tri = [cap[0], cap[k], cap[k + 1]]
-            faces.append((mat, tri if up > 0 else tri[::-1]))
+            faces.append((part, tri if up > 0 else tri[::-1]))
     centre_z = PERSON_HEIGHT_M - HEAD_RADIUS_M
     rows, cols = 4, 8
     grid = {}
@@ -126,29 +140,42 @@ def _person_obj() -> str:
             a, b = grid[i, k], grid[i, (k + 1) % cols]
             c, d = grid[i + 1, (k + 1) % cols], grid[i + 1, k]
             if i > 0:
-                faces.append(("skin", [a, d, b]))
+                faces.append((skin, [a, d, b]))
             if i < rows - 1:
-                faces.append(("skin", [b, d, c]))
-    lines = ["mtllib person.mtl"]
+                faces.append((skin, [b, d, c]))
+    lines = ["mtllib person.mtl", "usemtl person"]
     lines += [f"v {x:.4f} {y:.4f} {z:.4f}" for x, y, z in v]
     lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in vn]
-    current = None
-    for mat, face in faces:
-        if mat != current:
-            lines.append(f"usemtl {mat}")
-            current = mat
-        lines.append("f " + " ".join(f"{p}//{n}" for p, n in face))
+    # OBJ's v = 0.5 is the middle of the single texel row whichever way it is flipped.
+    lines += [f"vt {(k + 0.5) / len(PERSON_PARTS):.6f} 0.5" for k in range(len(PERSON_PARTS))]
+    lines += ["f " + " ".join(f"{p}/{part + 1}/{n}" for p, n in face) for part, face in faces]
     return "\n".join(lines) + "\n"
 
 
+def person_colours(i: int) -> dict[str, tuple[float, float, float]]:
+    """Person ``i``'s linear RGB colours in [0, 1], keyed by ``PERSON_PARTS``."""
+    return {"shirt": SHIRTS[i % len(SHIRTS)], "trousers": TROUSERS[(i // 2) % len(TROUSERS)],
+            "skin": SKINS[(i // 3) % len(SKINS)]}
+
+
 def _person_mesh(i: int, obj: str) -> Mesh:
-    """Person ``i``'s mesh: the shared shape with its own shirt, trousers and skin."""
-    mtl = "".join(f"newmtl {name}\nKd {r:.3f} {g:.3f} {b:.3f}\n" for name, (r, g, b) in (
-        ("shirt", SHIRTS[i % len(SHIRTS)]), ("trousers", TROUSERS[(i // 2) % len(TROUSERS)]),
-        ("skin", SKINS[(i // 3) % len(SKINS)])))
+    """Person ``i``'s mesh: the shared shape, one material textured with its own colours."""
+    colours = person_colours(i)
+    linear = np.array([[colours[part] for part in PERSON_PARTS]])
+    # Under PBR shading, which the campus's glTF turns on for the whole scene,
+    # RenderEngineVtk samples textures as sRGB but takes Kd as linear.
+    srgb = np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1.0 / 2.4) - 0.055)
+    # cv2 encodes BGR; the texture is RGB.
+    ok, png = cv2.imencode(".png", np.round(255.0 * srgb[:, :, ::-1]).astype(np.uint8))
+    if not ok:
+        raise RuntimeError(f"person_{i}: PNG encoding of its texture {srgb} failed")
+    # A name per person keeps any texture cache keyed by file name from sharing one.
+    texture = f"person_{i}.png"
+    mtl = f"newmtl person\nKd 1 1 1\nmap_Kd {texture}\n"
     return Mesh(InMemoryMesh(
         mesh_file=MemoryFile(obj, ".obj", f"person_{i}.obj"),
-        supporting_files={"person.mtl": MemoryFile(mtl, ".mtl", f"person_{i}.mtl")}))
+        supporting_files={"person.mtl": MemoryFile(mtl, ".mtl", f"person_{i}.mtl"),
+                          texture: MemoryFile(png.tobytes(), ".png", texture)}))
 
 
 def _visual(name: str, shape, z: float, label: int,
