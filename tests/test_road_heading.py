@@ -18,6 +18,7 @@ from beobot_drake.perception.road.road_heading import (
     LateralLock,
     RoadHeadingEstimator,
     RoadHeadingState,
+    centre_deviation_px,
     lateral_correction,
     update_lateral_lock,
     vp_angle,
@@ -31,6 +32,8 @@ FX = 0.5 * W / math.tan(math.radians(30.0))
 CX = 0.5 * (W - 1)
 # The exact mm/px of the bottom row for this camera (the paper's 9.525 is its robot's).
 EXACT = replace(HeadingConfig(), mm_per_px=1000.0 * CAM_H / (H - 1 - HORIZON))
+# The paper's lateral reference: hold the position the lock was taken at.
+LOCK = replace(EXACT, lateral_reference="lock")
 
 
 DEFAULT = HeadingConfig()
@@ -148,16 +151,16 @@ def test_lateral_lock_measures_the_shift_from_the_first_position_whatever_the_ya
 
 
 def test_lines_joining_the_lock_keep_its_reference() -> None:
-    lock = update_lateral_lock(LateralLock(), road_lines(0.0, 160.0, 0.0, ids=(0, 1)), EXACT)
+    lock = update_lateral_lock(LateralLock(), road_lines(0.0, 160.0, 0.0, ids=(0, 1)), LOCK)
     both = road_lines(0.1, 160.0, 0.3, ids=(0, 1, 2), road_y=(3.0, -3.0, 1.0))
-    lock = update_lateral_lock(lock, both, EXACT)
+    lock = update_lateral_lock(lock, both, LOCK)
     only_new = road_lines(0.2, 160.0, 0.5, ids=(2,), road_y=(1.0,))
-    lock = update_lateral_lock(lock, only_new, EXACT)
-    assert lock.deviation_px * EXACT.mm_per_px / 1000 == pytest.approx(0.5, abs=1e-6)
+    lock = update_lateral_lock(lock, only_new, LOCK)
+    assert lock.deviation_px * LOCK.mm_per_px / 1000 == pytest.approx(0.5, abs=1e-6)
 
 
 def test_lock_resets_after_a_new_position_holds_and_relocks_on_new_lines() -> None:
-    cfg = EXACT
+    cfg = LOCK
     lock = update_lateral_lock(LateralLock(), road_lines(0.0, 160.0, 0.0), cfg)
     t = 0.0
     while t < cfg.reset_hold_s - 0.1:  # 1.2 m off, held, but not yet long enough
@@ -177,11 +180,48 @@ def test_lock_resets_after_a_new_position_holds_and_relocks_on_new_lines() -> No
 
 
 def test_a_drifting_deviation_does_not_reset_the_lock() -> None:
-    cfg = EXACT
+    cfg = LOCK
     lock = update_lateral_lock(LateralLock(), road_lines(0.0, 160.0, 0.0), cfg)
     for k in range(1, 300):  # 10 s, moving back from 1.5 m at 0.1 m/s
         lock = update_lateral_lock(lock, road_lines(k / 30, 160.0, 1.5 - 0.1 * k / 30), cfg)
     assert lock.deviation_px * cfg.mm_per_px / 1000 == pytest.approx(1.5 - 0.1 * 299 / 30)
+
+
+def _metres(lock: LateralLock, cfg: HeadingConfig) -> float:
+    return lock.deviation_px * cfg.mm_per_px / 1000
+
+
+def test_centre_reference_measures_the_offset_from_the_road_centre_at_once() -> None:
+    # Locked 1.2 m left of the centre of a 6 m road: the paper's lock reads 0,
+    # the centre reference 1.2 m, and keeps it past the reset hold.
+    first = road_lines(0.0, 160.0, 1.2)
+    assert _metres(update_lateral_lock(LateralLock(), first, LOCK), LOCK) == 0.0
+    lock = update_lateral_lock(LateralLock(), first, EXACT)
+    assert _metres(lock, EXACT) == pytest.approx(1.2, abs=1e-6)
+    for k in range(1, int(30 * (EXACT.reset_hold_s + 1))):
+        lock = update_lateral_lock(lock, road_lines(k / 30, 160.0, 1.2), EXACT)
+    assert _metres(lock, EXACT) == pytest.approx(1.2, abs=1e-6)
+    # An off-centre road (centre at y = -1) of a different width.
+    lock = update_lateral_lock(lock, road_lines(10.0, 140.0, 0.0, road_y=(1.5, -3.5)), EXACT)
+    assert _metres(lock, EXACT) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_centre_reference_uses_the_innermost_lines_and_carries_through_one_side() -> None:
+    # A building line 2 m beyond the left road edge does not move the centre.
+    lines = road_lines(0.0, 160.0, 0.4, ids=(0, 1, 2), road_y=(5.0, 3.0, -3.0))
+    lock = update_lateral_lock(LateralLock(), lines, EXACT)
+    assert _metres(lock, EXACT) == pytest.approx(0.4, abs=1e-6)
+    # Then only the left edge is seen: the lock, anchored on the centre, carries it.
+    lock = update_lateral_lock(lock, road_lines(0.1, 160.0, 0.7, ids=(1,), road_y=(3.0,)),
+                               EXACT)
+    assert _metres(lock, EXACT) == pytest.approx(0.7, abs=1e-6)
+
+
+def test_centre_reference_ignores_an_implausible_road_width() -> None:
+    # Lines 20 m apart are not one road's edges: fall back to the plain lock.
+    wide = road_lines(0.0, 160.0, 1.0, road_y=(10.0, -10.0))
+    assert _metres(update_lateral_lock(LateralLock(), wide, EXACT), EXACT) == 0.0
+    assert math.isnan(centre_deviation_px(wide, EXACT))
 
 
 # ---- the estimator step -----------------------------------------------------------

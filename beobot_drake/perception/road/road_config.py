@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from beobot_drake.timing_config import Latency, Timing
 
 VP_ANGLE_MODES = ("intrinsics", "paper")
+LATERAL_REFERENCES = ("centre", "lock")
 
 
 @dataclass
@@ -195,6 +196,13 @@ class HeadingConfig:
     reset_tol_m: float = 0.15
     reset_hold_s: float = 5.0
     relock_after_s: float = 1.0
+    # "lock" is the paper's: hold the lateral position the lock was taken at.
+    # "centre" re-anchors the lock on the road centre whenever a road line is
+    # seen on each side of the robot, with the two innermost such lines
+    # between min_road_width_m and max_road_width_m apart.
+    lateral_reference: str = "centre"
+    min_road_width_m: float = 3.0
+    max_road_width_m: float = 12.0
     timing: Timing = field(default_factory=lambda: Timing(
         after="imu", latency=Latency(kind="fixed", mean=0.0)))
 
@@ -220,6 +228,13 @@ def validate_road_config(config: RoadConfig, source: str = "road") -> None:
         raise bad("canny.aperture", config.canny.aperture, "must be 3, 5 or 7 (OpenCV Sobel)")
     if not 0.0 < config.canny.low_ratio <= 1.0:
         raise bad("canny.low_ratio", config.canny.low_ratio, "must be in (0, 1]")
+    if config.heading.lateral_reference not in LATERAL_REFERENCES:
+        raise bad("heading.lateral_reference", config.heading.lateral_reference,
+                  f"must be one of {', '.join(LATERAL_REFERENCES)}")
+    if not 0.0 < config.heading.min_road_width_m < config.heading.max_road_width_m:
+        raise bad("heading.min_road_width_m", config.heading.min_road_width_m,
+                  f"must be > 0 and < heading.max_road_width_m "
+                  f"({config.heading.max_road_width_m!r})")
     if config.heading.vp_angle_mode not in VP_ANGLE_MODES:
         raise bad("heading.vp_angle_mode", config.heading.vp_angle_mode,
                   f"must be one of {', '.join(VP_ANGLE_MODES)}")

@@ -24,6 +24,16 @@ lateral position is established") when the deviation has held near one
 value at least ``reset_min_m`` away for ``reset_hold_s``, and re-locks when
 no locked line has been seen for ``relock_after_s``.
 
+The paper's lock keeps the robot wherever it was when the lock was taken,
+so after a turn or an avoidance it can settle a metre or more off the road
+centre (its real-robot lateral median is 1.37 m, §4.2). With
+``lateral_reference = "centre"`` (the default) the lock is re-anchored on
+the road centre whenever a line is seen on each side: a ground line at
+lateral offset Y has signature -Y / (mm/px), so the centre between the
+innermost left line (Y_L > 0) and right line (Y_R < 0) is at deviation
+(sig_L + sig_R) / 2 px. The lock then carries that reference through frames
+that see one side only. "lock" is the paper's behaviour.
+
 The VP is measured at the frame's acquisition time; the IMU heading at that
 time is the reading's heading minus yaw rate times the age difference.
 """
@@ -95,8 +105,34 @@ class LateralLock(Immutable):
         return len(self.ids) > 0
 
 
+def centre_deviation_px(road: RoadLines, config: HeadingConfig) -> float:
+    """The robot's offset from the road centre (px, + left), NaN without both sides.
+
+    The centre lies between the innermost line left of the robot (negative
+    signature) and the innermost one right of it (positive signature), when
+    they are a plausible road width apart.
+    """
+    sig = line_signatures(road)
+    left, right = sig[sig < 0.0], sig[sig > 0.0]
+    if left.size == 0 or right.size == 0:
+        return math.nan
+    inner_left, inner_right = float(left.max()), float(right.min())
+    width_m = (inner_right - inner_left) * config.mm_per_px / 1000.0
+    if not config.min_road_width_m <= width_m <= config.max_road_width_m:
+        return math.nan
+    return 0.5 * (inner_left + inner_right)
+
+
 def update_lateral_lock(lock: LateralLock, road: RoadLines, config: HeadingConfig) -> LateralLock:
     """Measure the deviation of ``road``'s tracked lines from the lock; reset when due."""
+    if config.lateral_reference == "centre":
+        centre = centre_deviation_px(road, config)
+        if math.isfinite(centre):
+            tracked = road.ids >= 0
+            sig = line_signatures(road)[tracked]
+            return LateralLock(ids=tuple(int(i) for i in road.ids[tracked]),
+                               signatures=tuple(float(s) - centre for s in sig),
+                               deviation_px=centre, last_seen=road.stamp)
     tracked = road.ids >= 0
     ids = [int(i) for i in road.ids[tracked]]
     sig = line_signatures(road)[tracked]
