@@ -230,6 +230,8 @@ def test_bad_config_is_rejected():
         TopologicalMcl(ROUTE, MclConfig(init_mode="gps"))
     with pytest.raises(ValueError, match="num_particles"):
         TopologicalMcl(ROUTE, MclConfig(num_particles=1))
+    with pytest.raises(ValueError, match="estimate_mode: 'mean'"):
+        TopologicalMcl(ROUTE, MclConfig(estimate_mode="mean"))
 
 
 def test_system_applies_each_observation_once():
@@ -255,3 +257,13 @@ def test_system_applies_each_observation_once():
     np.testing.assert_allclose(p.w, expected / expected.sum())
     est = mcl.GetOutputPort("location").Eval(ctx).value
     assert est.segment == 0 and not est.valid  # spread out: not converged
+
+
+def test_cluster_mean_estimate_is_more_accurate_than_the_best_particle():
+    # Right after a match the best particle is the one nearest the match, with
+    # the match's own error; the cluster's weighted mean also keeps the odometry.
+    best, mean = (np.median(simulate(seed=seed, seconds=200.0,
+                                     config=MclConfig(estimate_mode=mode)).window_errors())
+                  for seed, mode in ((0, "best_particle"), (0, "cluster_mean")))
+    print(f"window error median: best particle {best:.3f} m, cluster mean {mean:.3f} m")
+    assert mean < 0.75 * best

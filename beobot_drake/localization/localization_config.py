@@ -89,5 +89,9 @@ class MclConfig:
     road_projection: bool = True
     # The estimate is valid while 75% of the particles lie within this width.
     valid_spread_m: float = 3.0
+    # "best_particle" is §3.1's estimate; "cluster_mean" (default) is the
+    # weighted mean of the particles within estimate_window_m of it.
+    estimate_mode: str = "cluster_mean"
+    estimate_window_m: float = 2.0
     init_mode: str = "known_start"
     timing: Timing = field(default_factory=lambda: periodic(30.0, latency=0.0005))

@@ -34,7 +34,13 @@ Per update (all vectorized over the N = 100 particles):
 - weights multiply (Bayes) and are normalized;
 - estimate: the highest-weight particle (§3.1); ties, which Eq. 1 makes
   common, go to the particle with the most neighbours within the robot
-  width;
+  width. By default (``estimate_mode = "cluster_mean"``) the estimate is
+  then the weighted mean of the particles within ``estimate_window_m`` of
+  that particle: right after a landmark match the highest-weight particle is
+  simply the one nearest the match, so §3.1's estimate carries each match's
+  own error (median 0.3 m, up to 1.5 m); the local posterior mean combines
+  the match with the odometry-predicted cloud, and between matches it
+  averages out the motion noise;
 - resampling: 95% of N by weight (low-variance sampling) and 5% at random
   (random segment, random fraction, §3.1), whenever more than 75% of the
   particles lie within 60 cm (§3.1), tested after every update. On its own
@@ -76,6 +82,7 @@ from beobot_drake.world.topological_map import Route
 
 RANDOM_INJECTION = ("landmark", "always")
 INIT_MODES = ("known_start", "uniform")
+ESTIMATE_MODES = ("cluster_mean", "best_particle")
 
 
 @dataclass(frozen=True)
@@ -109,6 +116,9 @@ class TopologicalMcl:
         self.config = config
         self.landmark_sigma = (config.landmark_sigma_m if config.landmark_sigma_m > 0
                                else config.landmark_sigma_fraction * diag)
+        if config.estimate_mode not in ESTIMATE_MODES:
+            raise ValueError(f"MclConfig.estimate_mode: {config.estimate_mode!r} is not one of "
+                             f"{', '.join(ESTIMATE_MODES)}")
         if config.random_injection not in RANDOM_INJECTION:
             raise ValueError(f"MclConfig.random_injection: {config.random_injection!r} is not "
                              f"one of {', '.join(RANDOM_INJECTION)}")
@@ -220,7 +230,7 @@ class TopologicalMcl:
         return float(np.min(ss[m - 1:] - ss[:len(ss) - m + 1]))
 
     def estimate(self, p: Particles, stamp: float) -> LocationEstimate:
-        """The highest-weight particle as a LocationEstimate (§3.1).
+        """The highest-weight particle, or its cluster's mean, as a LocationEstimate (§3.1).
 
         ``spread`` is the width of the shortest stretch holding more than 75%
         of the particles (the collapse measure); ``valid`` is spread <=
@@ -237,6 +247,9 @@ class TopologicalMcl:
                      - np.searchsorted(ss, cand - half, side="left"))
             i = best[np.argmax(crowd)]
         s = float(p.s[i])
+        if self.config.estimate_mode == "cluster_mean":
+            near = np.abs(p.s - s) <= self.config.estimate_window_m
+            s = float(np.dot(p.w[near], p.s[near]) / p.w[near].sum())
         k, frac = self.route.segment_at(s)
         xy, _ = self.route.point_at(s)
         return LocationEstimate(stamp, k, frac, s, float(xy[0]), float(xy[1]), spread,
