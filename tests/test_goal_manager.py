@@ -63,6 +63,25 @@ def test_turn_at_intersection_then_map_rotates(route) -> None:
     assert goal.goal == pytest.approx((7.2, 0.0), abs=0.05)
 
 
+def test_turn_done_before_the_estimate_reaches_the_node_keeps_the_new_heading(route) -> None:
+    # The heading reaches the outgoing edge while MCL still puts the robot 0.7 m
+    # before the node, and the road filter still reports the old road: the map
+    # must stay on the new edge, not realign to the route direction at the estimate.
+    gm = GoalManager(route, GoalManagerConfig())
+    turn = gm.turns[0]
+    h_in, h_out = turn.in_heading, turn.in_heading + turn.turn_angle
+    st, _ = gm.step(GoalState(), 0.0, location=_loc(route, turn.s - 10.0), road=_road(h_in),
+                    odometry=_odo(h_in), imu_heading=None)
+    st, goal = gm.step(st, 0.1, location=_loc(route, turn.s - 0.9), road=_road(h_in),
+                       odometry=_odo(h_in), imu_heading=None)
+    assert goal.turning
+    for k, s in enumerate((turn.s - 0.7, turn.s - 0.6, turn.s - 0.5)):
+        st, goal = gm.step(st, 2.0 + 0.05 * k, location=_loc(route, s), road=_road(h_in),
+                           odometry=_odo(h_out), imu_heading=None)
+        assert not goal.turning and st.next_turn == 1
+        assert abs(wrap_angle(goal.map_heading - turn.out_heading)) < math.radians(1.0)
+
+
 def test_stops_at_destination(route) -> None:
     gm = GoalManager(route, GoalManagerConfig())
     h = route.point_at(route.length)[1]

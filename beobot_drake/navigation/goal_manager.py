@@ -34,6 +34,9 @@ from beobot_drake.world.topological_map import Intersection, Route, wrap_angle
 _STALE_ROAD_RAD = math.radians(30.0)
 # A turn missed by more than this (e.g. a localization jump) is skipped.
 _MISSED_TURN_M = 5.0
+# After a turn the map's road direction is read at least this far past its node:
+# the location estimate can still lag behind the node when the heading is done.
+_PAST_TURN_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,8 @@ class GoalState:
     next_turn: int = 0
     turn_target: float | None = None
     stopped: bool = False
+    # Arc length of the last completed turn's node.
+    turned_s: float = -math.inf
 
 
 class GoalManager:
@@ -79,13 +84,15 @@ class GoalManager:
             if abs(wrap_angle(heading - state.turn_target)) < cfg.turn_done_rad:
                 # Turn complete: rotate the local map so the goal is straight ahead.
                 state = replace(state, map_heading=state.turn_target, turn_target=None,
-                                next_turn=state.next_turn + 1)
+                                next_turn=state.next_turn + 1,
+                                turned_s=self.turns[state.next_turn].s)
             else:
                 return state, self._goal(t, state.map_heading, state.turn_target,
                                          cfg.turn_speed, turning=True, mode="route")
 
         usable_road = road if self._road_ok(road, state.map_heading) else None
-        road_dir = self._road_direction(usable_road, loc, None, state.map_heading)
+        road_dir = self._road_direction(usable_road, loc, None, state.map_heading,
+                                        state.turned_s)
         if abs(wrap_angle(road_dir - state.map_heading)) > cfg.realign_rad:
             state = replace(state, map_heading=road_dir)
         if usable_road is not None:
@@ -119,12 +126,14 @@ class GoalManager:
                 and abs(wrap_angle(road.road_direction - map_heading)) < _STALE_ROAD_RAD)
 
     def _road_direction(self, road: RoadEstimate | None, loc: LocationEstimate | None,
-                        heading: float | None, fallback: float | None) -> float:
-        """The road's direction: road recognition first, else the map at the location."""
+                        heading: float | None, fallback: float | None,
+                        turned_s: float = -math.inf) -> float:
+        """The road's direction: road recognition first, else the map at the location
+        (but never before the node of the turn just completed)."""
         if road is not None and road.valid:
             return float(road.road_direction)
         if loc is not None:
-            return float(self.route.point_at(loc.s)[1])
+            return float(self.route.point_at(max(loc.s, turned_s + _PAST_TURN_M))[1])
         return float(heading if heading is not None else fallback)
 
     def _goal(self, t: float, map_heading: float, direction: float, speed: float, *,
