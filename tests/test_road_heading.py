@@ -20,6 +20,7 @@ from beobot_drake.perception.road.road_heading import (
     RoadHeadingState,
     centre_deviation_px,
     lateral_correction,
+    line_signatures,
     update_lateral_lock,
     vp_angle,
 )
@@ -221,7 +222,7 @@ def test_centre_reference_ignores_an_implausible_road_width() -> None:
     # Lines 20 m apart are not one road's edges: fall back to the plain lock.
     wide = road_lines(0.0, 160.0, 1.0, road_y=(10.0, -10.0))
     assert _metres(update_lateral_lock(LateralLock(), wide, EXACT), EXACT) == 0.0
-    assert math.isnan(centre_deviation_px(wide, EXACT))
+    assert math.isnan(centre_deviation_px(line_signatures(wide), EXACT))
 
 
 # ---- the estimator step -----------------------------------------------------------

@@ -105,14 +105,14 @@ class LateralLock(Immutable):
         return len(self.ids) > 0
 
 
-def centre_deviation_px(road: RoadLines, config: HeadingConfig) -> float:
+def centre_deviation_px(sig: np.ndarray, config: HeadingConfig) -> float:
     """The robot's offset from the road centre (px, + left), NaN without both sides.
 
-    The centre lies between the innermost line left of the robot (negative
-    signature) and the innermost one right of it (positive signature), when
-    they are a plausible road width apart.
+    ``sig`` are a frame's line signatures (``line_signatures``). The centre
+    lies between the innermost line left of the robot (negative signature)
+    and the innermost one right of it (positive signature), when they are a
+    plausible road width apart.
     """
-    sig = line_signatures(road)
     left, right = sig[sig < 0.0], sig[sig > 0.0]
     if left.size == 0 or right.size == 0:
         return math.nan
@@ -125,18 +125,16 @@ def centre_deviation_px(road: RoadLines, config: HeadingConfig) -> float:
 
 def update_lateral_lock(lock: LateralLock, road: RoadLines, config: HeadingConfig) -> LateralLock:
     """Measure the deviation of ``road``'s tracked lines from the lock; reset when due."""
-    if config.lateral_reference == "centre":
-        centre = centre_deviation_px(road, config)
-        if math.isfinite(centre):
-            tracked = road.ids >= 0
-            sig = line_signatures(road)[tracked]
-            return LateralLock(ids=tuple(int(i) for i in road.ids[tracked]),
-                               signatures=tuple(float(s) - centre for s in sig),
-                               deviation_px=centre, last_seen=road.stamp)
+    all_sig = line_signatures(road)
     tracked = road.ids >= 0
     ids = [int(i) for i in road.ids[tracked]]
-    sig = line_signatures(road)[tracked]
+    sig = all_sig[tracked]
     t = road.stamp
+    if config.lateral_reference == "centre":
+        centre = centre_deviation_px(all_sig, config)
+        if math.isfinite(centre):
+            return LateralLock(ids=tuple(ids), signatures=tuple(float(s) - centre for s in sig),
+                               deviation_px=centre, last_seen=t)
     if not ids:
         return lock
     locked = dict(zip(lock.ids, lock.signatures, strict=True))
