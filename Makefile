@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml scripts/ensure_system_libs.sh
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/beobot simulate --driver autonomous --route ATHL --frames 130:132 --out $(OUT)
+	$(BIN)/beobot simulate --driver autonomous --route ATHL --frames 134:138 --out $(OUT)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
