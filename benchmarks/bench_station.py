@@ -13,8 +13,9 @@ from beobot_drake.world.loaded_world import load_world
 
 def run(sim_seconds: float = 60.0, route: str = "ATHL", crowd: str = "high") -> dict:
     """RTF of a closed-loop run and per-module wall cost from its trace."""
+    # The station and the manual driver alone (no localization beside it).
     scenario = load_scenario(None, [f"route={route}", f"crowd={crowd}",
-                                    f"duration={sim_seconds}"])
+                                    f"duration={sim_seconds}", "manual_driver.localize=false"])
     start = time.perf_counter()
     loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
     build = time.perf_counter() - start

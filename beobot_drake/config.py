@@ -129,6 +129,9 @@ class ManualDriverConfig:
     cruise_speed: float = 0.8
     # Lateral offset from the road centre the driver keeps (§4.1 shifted runs).
     lateral_offset_m: float = 0.0
+    # Run the brain's localization (odometry, vision, MCL) beside the driver,
+    # as §4.1 evaluates it on driven routes; the summary then has loc_error_*.
+    localize: bool = True
     # Runs one transport hop after each scan (20 Hz, the motor command rate);
     # with the LRF off it falls back to a 20 Hz period (§3.2.3 last paragraph).
     timing: Timing = field(default_factory=lambda: Timing(after="lrf"))

@@ -24,6 +24,8 @@ def scenario_modules(s: Scenario) -> list[ModuleTiming]:
     if s.driver == "manual":
         mods.append(ModuleTiming("manual_driver", s.manual_driver.timing, "driver",
                                  "motor_command"))
+        if manual_localizes(s):
+            mods += [_odometry(s), *localization_modules(s)]
     else:
         mods += brain_modules(s)
     present = {m.name for m in mods}
@@ -34,7 +36,7 @@ def brain_modules(s: Scenario) -> list[ModuleTiming]:
     """The autonomous brain's modules (DESIGN.md "Brain modules"), oracles swapped in."""
     loc, nav, road = s.localization, s.navigation, s.road
     camera = s.station.camera.enabled
-    mods = [ModuleTiming("odometry", loc.odometry.timing, "localization", "odometry")]
+    mods = [_odometry(s)]
     if "road" in s.oracles:
         mods.append(ModuleTiming("oracle_road", ORACLE_ROAD_TIMING, "oracle", "road_estimate"))
     elif camera:
@@ -45,19 +47,35 @@ def brain_modules(s: Scenario) -> list[ModuleTiming]:
     if "location" in s.oracles:
         mods.append(ModuleTiming("oracle_location", loc.mcl.timing, "oracle", "location"))
     else:
-        if camera:
-            mods += [
-                ModuleTiming("features", loc.features.timing, "localization",
-                             "visual_features"),
-                ModuleTiming("segment_classifier", loc.segments.timing, "localization",
-                             "segment_likelihood"),
-                ModuleTiming("landmark_matcher", loc.landmarks.timing, "localization",
-                             "landmark_match")]
-        mods.append(ModuleTiming("mcl", loc.mcl.timing, "localization", "location"))
+        mods += localization_modules(s)
     mods += [ModuleTiming("goal_manager", nav.goal.timing, "navigation", "nav_goal"),
              ModuleTiming("grid_map", nav.grid.timing, "navigation", "local_map"),
              ModuleTiming("path_planner", nav.planner.timing, "navigation", "motor_command")]
     return mods
+
+
+def manual_localizes(s: Scenario) -> bool:
+    """A manual run also runs the brain's localization (``manual_driver.localize``)."""
+    return s.driver == "manual" and s.manual_driver.localize and "location" not in s.oracles
+
+
+def _odometry(s: Scenario) -> ModuleTiming:
+    return ModuleTiming("odometry", s.localization.odometry.timing, "localization", "odometry")
+
+
+def localization_modules(s: Scenario) -> list[ModuleTiming]:
+    """Vision localization after the fused odometry (§3.1): the vision modules when the
+    camera is on, then MCL. Both drivers run it (§4.1 evaluates it on driven routes)."""
+    loc = s.localization
+    mods = []
+    if s.station.camera.enabled:
+        mods += [
+            ModuleTiming("features", loc.features.timing, "localization", "visual_features"),
+            ModuleTiming("segment_classifier", loc.segments.timing, "localization",
+                         "segment_likelihood"),
+            ModuleTiming("landmark_matcher", loc.landmarks.timing, "localization",
+                         "landmark_match")]
+    return mods + [ModuleTiming("mcl", loc.mcl.timing, "localization", "location")]
 
 
 def scenario_schedule(s: Scenario) -> dict[str, ScheduleEntry]:

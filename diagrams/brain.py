@@ -63,32 +63,47 @@ def MakeBrain(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntr
     required unless the location oracle is used.
     """
     mods = _modules(scenario, route, schedule, artifacts, trace)
+    return _wire("brain", mods, set(sensors) | _inputs_needed(scenario), motor=True)
+
+
+def MakeLocalizer(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntry], *,
+                  artifacts: VisionArtifacts | None, trace: TimingTrace | None,
+                  sensors: tuple[str, ...] = SENSOR_PORTS) -> Brain:
+    """The brain's localization alone (§3.1: fused odometry, vision, MCL), for runs driven
+    by another driver; outputs ``location`` (and the vision diagnostics), no command."""
+    mods = [_odometry(scenario, schedule, trace), *_localization(scenario, route, schedule,
+                                                                   artifacts, trace)]
+    return _wire("localizer", {m.get_name(): m for m in mods}, set(sensors), motor=False)
+
+
+def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str], *, motor: bool) -> Brain:
+    """Connect ``mods`` by port name; export the ``inputs`` they read and the outputs."""
     b = DiagramBuilder()
     for m in mods.values():
         b.AddSystem(m)
     producers = {m.output_name: m for m in mods.values()}
-    inputs = set(sensors) | _inputs_needed(scenario)
     exported: set[str] = set()
     for m in mods.values():
         for i in range(m.num_input_ports()):
             port = m.get_input_port(i)
-            name = port.get_name()
-            if name in producers and producers[name] is not m:
-                b.Connect(producers[name].GetOutputPort(name), port)
-            elif name in inputs:
-                if name not in exported:
-                    b.ExportInput(port, name)
-                    exported.add(name)
+            wanted = port.get_name()
+            if wanted in producers and producers[wanted] is not m:
+                b.Connect(producers[wanted].GetOutputPort(wanted), port)
+            elif wanted in inputs:
+                if wanted not in exported:
+                    b.ExportInput(port, wanted)
+                    exported.add(wanted)
                 else:
-                    b.ConnectInput(name, port)
-    b.ExportOutput(mods["path_planner"].GetOutputPort("motor_command"), "motor_command")
-    for name in DIAGNOSTIC_PORTS:
-        if name in producers:
-            b.ExportOutput(producers[name].GetOutputPort(name), name)
-        elif name == "plan_mode":
-            b.ExportOutput(mods["path_planner"].GetOutputPort("plan_mode"), name)
+                    b.ConnectInput(wanted, port)
+    if motor:
+        b.ExportOutput(mods["path_planner"].GetOutputPort("motor_command"), "motor_command")
+    for port in DIAGNOSTIC_PORTS:
+        if port in producers:
+            b.ExportOutput(producers[port].GetOutputPort(port), port)
+        elif port == "plan_mode" and motor:
+            b.ExportOutput(mods["path_planner"].GetOutputPort("plan_mode"), port)
     diagram = b.Build()
-    diagram.set_name("brain")
+    diagram.set_name(name)
     return Brain(diagram, mods, tuple(sorted(exported)), "ground_truth" in exported)
 
 
@@ -101,9 +116,7 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
     def timing(name: str, declared):
         return schedule[name].resolved_timing(declared)
 
-    mods: list[LeafSystem] = [
-        FusedOdometry(config=loc.odometry, timing=timing("odometry", loc.odometry.timing),
-                      trace=trace, seed=seed)]
+    mods: list[LeafSystem] = [_odometry(s, schedule, trace)]
     camera = s.station.camera.enabled
     if "road" in s.oracles:
         mods.append(OracleRoad(route=route, timing=timing("oracle_road", ORACLE_ROAD_TIMING),
@@ -124,25 +137,7 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
                                    timing=timing("oracle_location", loc.mcl.timing),
                                    trace=trace))
     else:
-        if camera:
-            if artifacts is None:
-                raise ValueError("vision localization needs trained artifacts (beobot train); "
-                                 "or run with --oracle location")
-            mods += [
-                FeatureExtractor(config=loc.features,
-                                 timing=timing("features", loc.features.timing),
-                                 trace=trace, seed=seed),
-                SegmentClassifierSystem(classifier=artifacts.classifier,
-                                        timing=timing("segment_classifier",
-                                                      loc.segments.timing),
-                                        trace=trace, seed=seed),
-                LandmarkMatcher(database=artifacts.landmarks, config=loc.landmarks,
-                                timing=timing("landmark_matcher", loc.landmarks.timing),
-                                trace=trace, seed=seed)]
-        mods.append(MonteCarloLocalizer(route=route, config=loc.mcl,
-                                        start_s=s.start_offset_m,
-                                        timing=timing("mcl", loc.mcl.timing), trace=trace,
-                                        seed=seed))
+        mods += _localization(s, route, schedule, artifacts, trace)
     mods += [
         GoalManagerSystem(route=route, config=nav.goal,
                           timing=timing("goal_manager", nav.goal.timing), trace=trace,
@@ -152,6 +147,42 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
         PathPlanner(config=nav.planner, timing=timing("path_planner", nav.planner.timing),
                     trace=trace, seed=seed)]
     return {m.get_name(): m for m in mods}
+
+
+def _odometry(s: Scenario, schedule: dict[str, ScheduleEntry],
+              trace: TimingTrace | None) -> LeafSystem:
+    cfg = s.localization.odometry
+    return FusedOdometry(config=cfg, timing=schedule["odometry"].resolved_timing(cfg.timing),
+                         trace=trace, seed=s.random_seed)
+
+
+def _localization(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
+                  artifacts: VisionArtifacts | None,
+                  trace: TimingTrace | None) -> list[LeafSystem]:
+    """Vision localization (§3.1): features, segment classifier and landmark matcher when
+    the camera is on, then MCL."""
+    seed, loc = s.random_seed, s.localization
+
+    def timing(name: str, declared):
+        return schedule[name].resolved_timing(declared)
+
+    mods: list[LeafSystem] = []
+    if s.station.camera.enabled:
+        if artifacts is None:
+            raise ValueError("vision localization needs trained artifacts (beobot train); "
+                             "or run with --oracle location")
+        mods += [
+            FeatureExtractor(config=loc.features, timing=timing("features", loc.features.timing),
+                             trace=trace, seed=seed),
+            SegmentClassifierSystem(classifier=artifacts.classifier,
+                                    timing=timing("segment_classifier", loc.segments.timing),
+                                    trace=trace, seed=seed),
+            LandmarkMatcher(database=artifacts.landmarks, config=loc.landmarks,
+                            timing=timing("landmark_matcher", loc.landmarks.timing),
+                            trace=trace, seed=seed)]
+    return mods + [MonteCarloLocalizer(route=route, config=loc.mcl, start_s=s.start_offset_m,
+                                       timing=timing("mcl", loc.mcl.timing), trace=trace,
+                                       seed=seed)]
 
 
 def AddBrainToBuilder(builder: DiagramBuilder, scenario: Scenario, world: LoadedWorld,

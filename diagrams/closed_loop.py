@@ -16,10 +16,10 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.brain import Brain, MakeBrain
+from beobot_drake.diagrams.brain import SENSOR_PORTS, Brain, MakeBrain, MakeLocalizer
 from beobot_drake.diagrams.sim_station import MakeSimStation, SimStation
 from beobot_drake.diagrams.visualization import AddNavigationVisuals, NavigationVisuals
-from beobot_drake.module_table import scenario_schedule
+from beobot_drake.module_table import manual_localizes, scenario_schedule
 from beobot_drake.schedule import ScheduleEntry
 from beobot_drake.systems.brain_log import BrainLog
 from beobot_drake.systems.manual_driver import ManualDriver
@@ -80,16 +80,25 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
         if scenario.station.lrf.enabled:
             b.Connect(st.GetOutputPort("laser_scan"), driver.GetInputPort("laser_scan"))
         b.Connect(driver.GetOutputPort("motor_command"), st.GetInputPort("motor_command"))
+        log = None
+        if manual_localizes(scenario):
+            # §4.1: localization is evaluated on routes a person drives.
+            localizer = MakeLocalizer(scenario, route, schedule, artifacts=artifacts,
+                                      trace=trace, sensors=_sensors(st))
+            lz = b.AddSystem(localizer.diagram)
+            for name in localizer.sensor_inputs:
+                b.Connect(st.GetOutputPort(name), lz.GetInputPort(name))
+            log = b.AddSystem(BrainLog(BRAIN_LOG_PERIOD))
+            b.Connect(lz.GetOutputPort("location"), log.GetInputPort("location"))
         diagram = _build(b)
         ctx_of = driver.GetMyContextFromRoot
         return ClosedLoop(diagram, station, station.diagram, trace, route,
                           list(schedule.values()),
-                          progress=lambda root: driver.progress(ctx_of(root)), driver=driver)
+                          progress=lambda root: driver.progress(ctx_of(root)), driver=driver,
+                          brain_log=log)
 
-    present = {st.get_output_port(i).get_name() for i in range(st.num_output_ports())}
     brain = MakeBrain(scenario, route, schedule, artifacts=artifacts, trace=trace,
-                      sensors=tuple(p for p in ("camera_image", "laser_scan", "imu",
-                                                "wheel_encoders") if p in present))
+                      sensors=_sensors(st))
     br = b.AddSystem(brain.diagram)
     for name in brain.sensor_inputs:
         b.Connect(st.GetOutputPort(name), br.GetInputPort(name))
@@ -114,6 +123,12 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
     return ClosedLoop(diagram, station, station.diagram, trace, route, list(schedule.values()),
                       progress=progress, brain=brain, brain_system=brain.diagram, brain_log=log,
                       visuals=visuals)
+
+
+def _sensors(station: Diagram) -> tuple[str, ...]:
+    """The sensor ports the station has (a sensor switched off has none)."""
+    present = {station.get_output_port(i).get_name() for i in range(station.num_output_ports())}
+    return tuple(p for p in SENSOR_PORTS if p in present)
 
 
 def _build(b: DiagramBuilder) -> Diagram:

@@ -17,8 +17,10 @@ def main() -> None:
     p.add_argument("--crowd", default="high")
     p.add_argument("--seconds", type=float, default=30.0)
     args = p.parse_args()
+    # The station and the manual driver alone; `beobot simulate --driver manual`
+    # also localizes beside the driver (manual_driver.localize).
     scenario = load_scenario(None, [f"route={args.route}", f"crowd={args.crowd}",
-                                    f"duration={args.seconds}"])
+                                    f"duration={args.seconds}", "manual_driver.localize=false"])
     loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
     facts = run_loop(loop, scenario, progress=True)
     log = loop.station.ground_truth_log.array()

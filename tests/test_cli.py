@@ -17,8 +17,11 @@ def run_dir(tmp_path_factory):
 
 
 def test_simulate_json_summary_and_outputs(run_dir, capsys):
+    # The manual driver alone: localization beside it (and its training) is
+    # test_vision_loop's; here the CLI plumbing is under test.
     code = main(["simulate", "--route", "ATHL", "--crowd", "high", "--duration", "2",
-                 "--seed", "3", "--out", str(run_dir), "--json", "--no-progress"])
+                 "--seed", "3", "--out", str(run_dir), "--json", "--no-progress",
+                 "--set", "manual_driver.localize=false"])
     assert code == 0
     lines = capsys.readouterr().out.strip().splitlines()
     summary = json.loads(lines[-1])

@@ -9,9 +9,12 @@ from beobot_drake.diagrams.sim_station import STATION_PORTS
 from beobot_drake.simulate_job import make_simulator, run_loop
 from beobot_drake.world.loaded_world import load_world
 
+# These tests exercise the station and the manual driver alone.
+STATION_ONLY = "manual_driver.localize=false"
+
 
 def _run(overlays, progress=False):
-    scenario = load_scenario(None, overlays)
+    scenario = load_scenario(None, [*overlays, STATION_ONLY])
     loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
     facts = run_loop(loop, scenario, progress)
     return scenario, loop, facts
@@ -65,7 +68,7 @@ def test_robot_drives_along_the_route_without_collisions(athl_run):
 
 
 def test_camera_frames_show_road_and_sky():
-    scenario = load_scenario(None, ["route=PROF", "duration=1"])
+    scenario = load_scenario(None, ["route=PROF", "duration=1", STATION_ONLY])
     loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(0.5)
@@ -81,7 +84,8 @@ def test_camera_frames_show_road_and_sky():
 
 def _final_outputs(seed):
     scenario = load_scenario(None, ["route=LIBR", "crowd=high", f"random_seed={seed}",
-                                    "station.camera.enabled=false", "duration=3"])
+                                    "station.camera.enabled=false", "duration=3",
+                                    STATION_ONLY])
     loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(3.0)

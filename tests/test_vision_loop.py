@@ -62,3 +62,22 @@ def test_drives_on_the_road_and_localizes(vision_run) -> None:
     assert summary["loc_valid_fraction"] > 0.9
     assert summary["loc_error_median_m"] < 1.0
     assert summary["loc_error_max_m"] < 3.0
+
+
+def test_a_manual_drive_is_localized_from_vision(vision_run) -> None:
+    # §4.1: localization is evaluated on a driven route. The manual driver steers
+    # from ground truth; the localizer beside it sees only the station's sensors.
+    scenario, world, artifacts, _, _ = vision_run
+    manual = load_scenario(None, [*VISION_RUN[1:], "driver=manual", "duration=20",
+                                  f"localization.training.cache_dir="
+                                  f"{scenario.localization.training.cache_dir}"])
+    loop = BuildClosedLoop(manual, world, artifacts=artifacts)
+    facts = run_loop(loop, manual, progress=False)
+    facts["setup_wall_s"] = 0.0
+    summary = _summary(loop, manual, facts)
+    for module in ("features", "segment_classifier", "mcl"):
+        assert loop.trace.released(module), module
+    assert not loop.trace.released("path_planner")  # the manual driver drove
+    assert "guidance_modes" not in summary
+    assert summary["loc_valid_fraction"] > 0.9
+    assert summary["loc_error_median_m"] < 1.0

@@ -1,4 +1,4 @@
-"""Summary figures of an autonomous run from the brain's side log (§4).
+"""Summary figures of a run from the brain's side log (§4); a manual run logs only localization.
 
 - ``loc_error_*``: the §4.1 localization error (``localization_metrics``);
 - ``avoidance_time_s``: seconds the planner spent in an obstacle-avoidance
@@ -29,13 +29,15 @@ def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
     err = localization_error(topo, route, t, s, gt_log)
     goal_modes = Counter(r[3] for r in rows if r[3])
     plan_modes = [r[6] for r in rows]
-    n = max(1, sum(goal_modes.values()))
-    out = {
-        "avoidance_time_s": avoidance_time(t, plan_modes, AVOIDING_MODES),
-        "guidance_modes": {k: round(v / n, 4) for k, v in sorted(goal_modes.items())},
-        "planner_modes": {k: round(v / len(plan_modes), 4)
-                          for k, v in sorted(Counter(plan_modes).items()) if k},
-    }
+    out = {}
+    if any(plan_modes):  # the navigation brain drove (a localization-only log has none)
+        n = max(1, sum(goal_modes.values()))
+        out = {
+            "avoidance_time_s": avoidance_time(t, plan_modes, AVOIDING_MODES),
+            "guidance_modes": {k: round(v / n, 4) for k, v in sorted(goal_modes.items())},
+            "planner_modes": {k: round(v / len(plan_modes), 4)
+                              for k, v in sorted(Counter(plan_modes).items()) if k},
+        }
     if err is not None:
         out |= {"loc_error_median_m": err.median_m, "loc_error_p75_m": err.p75_m,
                 "loc_error_max_m": err.max_m, "loc_error_windows": err.windows,
