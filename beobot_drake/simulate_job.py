@@ -25,7 +25,7 @@ from beobot_drake.analysis.trajectory_plot import plot_trajectory
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop, ClosedLoop
 from beobot_drake.diagrams.robot import set_start_pose
-from beobot_drake.module_table import manual_localizes
+from beobot_drake.module_table import scenario_modules
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.training_job import ensure_artifacts
@@ -126,8 +126,7 @@ def _write_schedule(loop: ClosedLoop, path: Path) -> None:
 
 def needs_artifacts(scenario: Scenario) -> bool:
     """Vision localization runs (and needs the trained artifacts) in this scenario."""
-    localizes = scenario.driver == "autonomous" or manual_localizes(scenario)
-    return localizes and "location" not in scenario.oracles and scenario.station.camera.enabled
+    return any(m.name == "segment_classifier" for m in scenario_modules(scenario))
 
 
 def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:

@@ -16,6 +16,7 @@ missing, which the modules' degraded modes handle (§3.2.3, last paragraph).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
@@ -63,7 +64,7 @@ def MakeBrain(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntr
     required unless the location oracle is used.
     """
     mods = _modules(scenario, route, schedule, artifacts, trace)
-    return _wire("brain", mods, set(sensors) | _inputs_needed(scenario), motor=True)
+    return _wire("brain", mods, set(sensors) | _inputs_needed(scenario))
 
 
 def MakeLocalizer(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntry], *,
@@ -73,11 +74,12 @@ def MakeLocalizer(scenario: Scenario, route: Route, schedule: dict[str, Schedule
     by another driver; outputs ``location`` (and the vision diagnostics), no command."""
     mods = [_odometry(scenario, schedule, trace), *_localization(scenario, route, schedule,
                                                                    artifacts, trace)]
-    return _wire("localizer", {m.get_name(): m for m in mods}, set(sensors), motor=False)
+    return _wire("localizer", {m.get_name(): m for m in mods}, set(sensors))
 
 
-def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str], *, motor: bool) -> Brain:
-    """Connect ``mods`` by port name; export the ``inputs`` they read and the outputs."""
+def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str]) -> Brain:
+    """Connect ``mods`` by port name; export the ``inputs`` they read and the outputs
+    (``motor_command`` and ``plan_mode`` when the path planner is among them)."""
     b = DiagramBuilder()
     for m in mods.values():
         b.AddSystem(m)
@@ -95,13 +97,14 @@ def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str], *, motor: bo
                     exported.add(wanted)
                 else:
                     b.ConnectInput(wanted, port)
-    if motor:
-        b.ExportOutput(mods["path_planner"].GetOutputPort("motor_command"), "motor_command")
+    planner = mods.get("path_planner")
+    if planner is not None:
+        b.ExportOutput(planner.GetOutputPort("motor_command"), "motor_command")
     for port in DIAGNOSTIC_PORTS:
         if port in producers:
             b.ExportOutput(producers[port].GetOutputPort(port), port)
-        elif port == "plan_mode" and motor:
-            b.ExportOutput(mods["path_planner"].GetOutputPort("plan_mode"), port)
+        elif port == "plan_mode" and planner is not None:
+            b.ExportOutput(planner.GetOutputPort("plan_mode"), port)
     diagram = b.Build()
     diagram.set_name(name)
     return Brain(diagram, mods, tuple(sorted(exported)), "ground_truth" in exported)
@@ -113,9 +116,7 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
     seed = s.random_seed
     nav, loc, road = s.navigation, s.localization, s.road
 
-    def timing(name: str, declared):
-        return schedule[name].resolved_timing(declared)
-
+    timing = partial(_resolved_timing, schedule)
     mods: list[LeafSystem] = [_odometry(s, schedule, trace)]
     camera = s.station.camera.enabled
     if "road" in s.oracles:
@@ -149,10 +150,15 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
     return {m.get_name(): m for m in mods}
 
 
+def _resolved_timing(schedule: dict[str, ScheduleEntry], name: str, declared):
+    """Module ``name``'s declared timing resolved by the schedule."""
+    return schedule[name].resolved_timing(declared)
+
+
 def _odometry(s: Scenario, schedule: dict[str, ScheduleEntry],
               trace: TimingTrace | None) -> LeafSystem:
     cfg = s.localization.odometry
-    return FusedOdometry(config=cfg, timing=schedule["odometry"].resolved_timing(cfg.timing),
+    return FusedOdometry(config=cfg, timing=_resolved_timing(schedule, "odometry", cfg.timing),
                          trace=trace, seed=s.random_seed)
 
 
@@ -163,9 +169,7 @@ def _localization(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
     the camera is on, then MCL."""
     seed, loc = s.random_seed, s.localization
 
-    def timing(name: str, declared):
-        return schedule[name].resolved_timing(declared)
-
+    timing = partial(_resolved_timing, schedule)
     mods: list[LeafSystem] = []
     if s.station.camera.enabled:
         if artifacts is None:
