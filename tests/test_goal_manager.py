@@ -124,3 +124,35 @@ def test_stale_road_estimate_after_turn_is_ignored(route) -> None:
     _, goal = gm.step(st, 0.1, location=_loc(route, 20.0), road=_road(h + math.radians(80)),
                       odometry=_odo(h), imu_heading=None)
     assert goal.mode == "route" and goal.map_heading == pytest.approx(h)
+
+
+def test_a_road_estimate_that_misses_a_small_bend_is_not_followed() -> None:
+    # PROF bends by -15 deg at s = 405 m (below min_turn_rad, so no turn). Past
+    # the bend a road estimate still on the old direction (a plaza's paving, as
+    # in the high-crowd PROF run) would lead the robot off the road: the map's
+    # direction is followed instead. Road estimates that agree are followed.
+    prof = load_world("models/campus/campus.yaml").route("PROF")
+    h_old, h_new = prof.point_at(400.0)[1], prof.point_at(410.0)[1]
+    assert abs(math.degrees(wrap_angle(h_new - h_old))) == pytest.approx(15.0, abs=1.0)
+    gm = GoalManager(prof, GoalManagerConfig())
+    st, goal = gm.step(GoalState(next_turn=3), 0.0, location=_loc(prof, 395.0),
+                       road=_road(h_old), odometry=_odo(h_old), imu_heading=None)
+    assert goal.mode == "road"
+    # Just before the bend the old direction is still the road's: followed.
+    st, goal = gm.step(st, 0.1, location=_loc(prof, 404.0), road=_road(h_old, lateral=0.5),
+                       odometry=_odo(h_old), imu_heading=None)
+    assert goal.mode == "road"
+    past = _loc(prof, 412.0)
+    _, goal = gm.step(st, 10.0, location=past, road=_road(h_old, lateral=0.5),
+                      odometry=_odo(h_old), imu_heading=None)
+    assert goal.mode == "route"
+    direction = goal.map_heading + math.atan2(goal.goal[1], goal.goal[0])
+    assert abs(wrap_angle(direction - h_new)) < math.radians(1.0)
+    _, goal = gm.step(st, 10.0, location=past, road=_road(h_new + math.radians(3.0)),
+                      odometry=_odo(h_old), imu_heading=None)
+    assert goal.mode == "road"
+    # map_agree_rad = 0 is §3.2.3 as written: the road estimate is followed.
+    paper = GoalManager(prof, GoalManagerConfig(map_agree_rad=0.0))
+    _, goal = paper.step(st, 10.0, location=past, road=_road(h_old, lateral=0.5),
+                         odometry=_odo(h_old), imu_heading=None)
+    assert goal.mode == "road"

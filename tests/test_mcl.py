@@ -67,7 +67,9 @@ def truth(steps: int, start_s: float, kidnap_step: int | None,
 
 def simulate(seed: int, seconds: float, *, config: MclConfig | None = None,
              landmarks: bool = True, start_s: float = 0.0, kidnap_step: int | None = None,
-             kidnap_m: float = 0.0) -> Run:
+             kidnap_m: float = 0.0, wrong: dict[int, float] | None = None) -> Run:
+    """``wrong`` maps a landmark frame's number (0, 1, ...) to how far (m) its match
+    is put from the truth: a look-alike."""
     steps = int(seconds * RATE)
     s_true, driven = truth(steps, start_s, kidnap_step, kidnap_m)
     rng = np.random.default_rng(seed)
@@ -95,8 +97,10 @@ def simulate(seed: int, seconds: float, *, config: MclConfig | None = None,
         match = None
         if landmarks:
             if i % LANDMARK_PERIOD == 0:
-                pending.append((t, xy_true[i] + 0.3 * rng.standard_normal(2),
-                                ROUTE.segments[k_true[i]], odo))
+                s_seen = s_true[i] + (wrong or {}).get(i // LANDMARK_PERIOD, 0.0)
+                xy_seen = ROUTE.point_at(s_seen)[0] if s_seen != s_true[i] else xy_true[i]
+                pending.append((t, xy_seen + 0.3 * rng.standard_normal(2),
+                                ROUTE.segments[ROUTE.segment_at(s_seen)[0]], odo))
             if pending and i - round(pending[0][0] * RATE) >= LANDMARK_PERIOD:
                 t0, xy, sid, odo0 = pending.pop(0)
                 match = LandmarkMatch(t0, i, sid, float(xy[0]), float(xy[1]), odo - odo0, 0.9)
@@ -217,7 +221,9 @@ def test_eq1_and_eq4_weights():
     assert mcl.landmark_location(match) == pytest.approx(150.0, abs=1e-6)
     w4 = mcl.weigh_landmark(p, match).w
     sigma = math.hypot(mcl.landmark_sigma, 0.1)  # offset 2 m: dead-reckoning 10 cm
-    expected = np.array([math.erfc(abs(x - 150.0) / (sigma * math.sqrt(2))) for x in s])
+    eps = mcl.config.landmark_outlier_prob
+    expected = np.array([eps + (1 - eps) * math.erfc(abs(x - 150.0) / (sigma * math.sqrt(2)))
+                         for x in s])
     np.testing.assert_allclose(w4, expected / expected.sum())
     other = LandmarkMatch(0.0, 8, "LIBR_1", 0.0, 0.0, 0.0, 0.9)
     assert mcl.weigh_landmark(p, other) is p  # a landmark off this route says nothing here
@@ -267,3 +273,18 @@ def test_cluster_mean_estimate_is_more_accurate_than_the_best_particle():
                   for seed, mode in ((0, "best_particle"), (0, "cluster_mean")))
     print(f"window error median: best particle {best:.3f} m, cluster mean {mean:.3f} m")
     assert mean < 0.75 * best
+
+
+def test_look_alike_matches_do_not_move_a_converged_cloud():
+    # ATHL's full run: landmark #1471 matched 4.7 m and then 8.2 m after where it
+    # was recorded, 4 s apart, and the estimate jumped 6.9 m back for 8 s. The
+    # same two wrong matches here, at frames 20 and 21 (t = 60 and 63 s).
+    wrong = {20: -4.7, 21: -8.2}
+    runs = {eps: simulate(seed=seed, seconds=90.0, wrong=wrong,
+                          config=MclConfig(landmark_outlier_prob=eps))
+            for seed, eps in ((1, 0.02), (1, 0.0))}
+    worst = {eps: float(r.window_errors()[60:].max()) for eps, r in runs.items()}
+    print(f"worst window error after the look-alikes: robust {worst[0.02]:.2f} m, "
+          f"Eq. 4 as written {worst[0.0]:.2f} m")
+    assert worst[0.0] > 4.0  # the paper's Eq. 4 follows the look-alike
+    assert worst[0.02] < 1.0

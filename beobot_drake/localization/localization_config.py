@@ -76,6 +76,13 @@ class MclConfig:
     # a match knows; the paper's 5% of a 322 m route diagonal is 16 m.
     # Set 0 to use the paper's fraction.
     landmark_sigma_m: float = 1.0
+    # Eq. 4 plus this constant: p(o|x) = ε + (1 − ε) P(|X| > |s − s_o|), the
+    # chance that the match is a look-alike and says nothing about x (the
+    # robust mixture of Thrun et al., Probabilistic Robotics §6.3). With the
+    # 1 m σ, a wrong match without it moves a converged cloud onto itself:
+    # ATHL's landmark #1471, matched 4.7 and 8.2 m after its recording spot,
+    # put the estimate 6.9 m behind. 0 is the paper's Eq. 4.
+    landmark_outlier_prob: float = 0.02
     # When resampling adds the 5% new particles: "landmark" only after a
     # landmark match, drawn around it (sensor resetting; odometry and Eq. 1
     # cannot tell uniform random particles in the right segment from good
@@ -90,7 +97,8 @@ class MclConfig:
     # The estimate is valid while 75% of the particles lie within this width.
     valid_spread_m: float = 3.0
     # "best_particle" is §3.1's estimate; "cluster_mean" (default) is the
-    # weighted mean of the particles within estimate_window_m of it.
+    # weighted mean of the particles within estimate_window_m of the particle
+    # whose window holds the most weight.
     estimate_mode: str = "cluster_mean"
     estimate_window_m: float = 2.0
     init_mode: str = "known_start"

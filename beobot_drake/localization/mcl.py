@@ -30,17 +30,20 @@ Per update (all vectorized over the N = 100 particles):
   separate sites). s_o is the match location projected onto the
   route (kept within the match's segment) plus the odometry offset; the
   offset's own dead-reckoning error max(5 cm, offset / 20) adds in
-  quadrature;
+  quadrature. A constant ``landmark_outlier_prob`` ε is mixed in,
+  ε + (1 − ε) P(...), so that a look-alike match cannot pull a converged
+  cloud onto itself (0 is the paper's Eq. 4);
 - weights multiply (Bayes) and are normalized;
 - estimate: the highest-weight particle (§3.1); ties, which Eq. 1 makes
   common, go to the particle with the most neighbours within the robot
   width. By default (``estimate_mode = "cluster_mean"``) the estimate is
-  then the weighted mean of the particles within ``estimate_window_m`` of
-  that particle: right after a landmark match the highest-weight particle is
+  instead the weighted mean of the heaviest ``estimate_window_m`` window of
+  particles: right after a landmark match the highest-weight particle is
   simply the one nearest the match, so §3.1's estimate carries each match's
-  own error (median 0.3 m, up to 1.5 m); the local posterior mean combines
-  the match with the odometry-predicted cloud, and between matches it
-  averages out the motion noise;
+  own error (median 0.3 m, up to 1.5 m), or jumps to the few particles a
+  wrong match favours; the heaviest window's mean combines the match with
+  the odometry-predicted cloud, and between matches it averages out the
+  motion noise;
 - resampling: 95% of N by weight (low-variance sampling) and 5% at random
   (random segment, random fraction, §3.1), whenever more than 75% of the
   particles lie within 60 cm (§3.1), tested after every update. On its own
@@ -104,7 +107,7 @@ class TopologicalMcl:
             raise ValueError(f"MclConfig.num_particles: must be an integer >= 2, "
                              f"got {config.num_particles!r}")
         for name in ("collapse_fraction", "resample_by_weight_fraction",
-                     "resample_ess_fraction"):
+                     "resample_ess_fraction", "landmark_outlier_prob"):
             value = getattr(config, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"MclConfig.{name}: must be in [0, 1], got {value!r}")
@@ -220,7 +223,9 @@ class TopologicalMcl:
         cfg = self.config
         dr = max(cfg.dead_reckoning_min_m, cfg.dead_reckoning_fraction * abs(match.offset_m))
         sigma = math.hypot(self.landmark_sigma, dr)
-        return self._reweigh(p, erfc(np.abs(p.s - s_obs) / (sigma * math.sqrt(2.0))))
+        eps = cfg.landmark_outlier_prob
+        tail = erfc(np.abs(p.s - s_obs) / (sigma * math.sqrt(2.0)))
+        return self._reweigh(p, eps + (1.0 - eps) * tail)
 
     # ---- estimate and resampling ---------------------------------------------
     def spread(self, p: Particles) -> float:
@@ -230,13 +235,40 @@ class TopologicalMcl:
         return float(np.min(ss[m - 1:] - ss[:len(ss) - m + 1]))
 
     def estimate(self, p: Particles, stamp: float) -> LocationEstimate:
-        """The highest-weight particle, or its cluster's mean, as a LocationEstimate (§3.1).
+        """The highest-weight particle, or the heaviest cluster's mean, as a LocationEstimate.
 
+        ``best_particle`` is §3.1's estimate. ``cluster_mean`` centres on the
+        particle whose ``estimate_window_m`` holds the most weight and returns
+        that window's weighted mean: the single highest weight can sit on a few
+        particles that a look-alike match favours, the heaviest window cannot.
         ``spread`` is the width of the shortest stretch holding more than 75%
         of the particles (the collapse measure); ``valid`` is spread <=
         ``valid_spread_m``.
         """
         spread = self.spread(p)
+        if self.config.estimate_mode == "cluster_mean":
+            s = self._heaviest_window_mean(p)
+        else:
+            s = self._best_particle(p)
+        k, frac = self.route.segment_at(s)
+        xy, _ = self.route.point_at(s)
+        return LocationEstimate(stamp, k, frac, s, float(xy[0]), float(xy[1]), spread,
+                                spread <= self.config.valid_spread_m)
+
+    def _heaviest_window_mean(self, p: Particles) -> float:
+        """Weighted mean of the ±window around the particle whose window is heaviest."""
+        half = self.config.estimate_window_m
+        order = np.argsort(p.s, kind="stable")
+        ss, ww = p.s[order], p.w[order]
+        cum = np.concatenate([[0.0], np.cumsum(ww)])
+        lo = np.searchsorted(ss, ss - half, side="left")
+        hi = np.searchsorted(ss, ss + half, side="right")
+        c = int(np.argmax(cum[hi] - cum[lo]))
+        window = slice(lo[c], hi[c])
+        return float(np.dot(ww[window], ss[window]) / ww[window].sum())
+
+    def _best_particle(self, p: Particles) -> float:
+        """§3.1's highest-weight particle; ties go to the one with the most neighbours."""
         best = np.flatnonzero(p.w >= p.w.max() * (1.0 - 1e-9))
         i = best[0]
         if len(best) > 1:
@@ -246,14 +278,7 @@ class TopologicalMcl:
             crowd = (np.searchsorted(ss, cand + half, side="right")
                      - np.searchsorted(ss, cand - half, side="left"))
             i = best[np.argmax(crowd)]
-        s = float(p.s[i])
-        if self.config.estimate_mode == "cluster_mean":
-            near = np.abs(p.s - s) <= self.config.estimate_window_m
-            s = float(np.dot(p.w[near], p.s[near]) / p.w[near].sum())
-        k, frac = self.route.segment_at(s)
-        xy, _ = self.route.point_at(s)
-        return LocationEstimate(stamp, k, frac, s, float(xy[0]), float(xy[1]), spread,
-                                spread <= self.config.valid_spread_m)
+        return float(p.s[i])
 
     def needs_resampling(self, p: Particles, spread: float) -> bool:
         """Collapsed within the robot width (§3.1), or the effective sample size is low."""

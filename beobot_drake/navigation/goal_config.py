@@ -17,6 +17,14 @@ class GoalManagerConfig:
     "usually in less than 2 s"). Turns smaller than ``min_turn_rad`` and slow
     bends are absorbed by re-aligning the map once the road direction differs
     from the map heading by more than ``realign_rad``.
+
+    While localized, a road estimate whose road direction is more than
+    ``map_agree_rad`` from every direction the route takes between
+    ``map_agree_behind_m`` behind and ``goal_distance_m`` ahead of the
+    location is not followed (the goal follows the map's direction instead):
+    road recognition that locks onto a plaza's paving or a parallel path
+    would otherwise lead the robot off a road that bends below
+    ``min_turn_rad``. 0 disables the check (§3.2.3 as written).
     """
 
     goal_distance_m: float = 7.2
@@ -26,6 +34,8 @@ class GoalManagerConfig:
     turn_done_rad: float = math.radians(10.0)
     min_turn_rad: float = math.radians(25.0)
     realign_rad: float = math.radians(8.0)
+    map_agree_rad: float = math.radians(6.0)
+    map_agree_behind_m: float = 3.0
     stop_tolerance_m: float = 0.3
     map_half_width_m: float = 4.8
     timing: Timing = field(default_factory=lambda: periodic(20.0, offset=0.002))

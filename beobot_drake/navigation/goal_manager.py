@@ -91,6 +91,9 @@ class GoalManager:
                                          cfg.turn_speed, turning=True, mode="route")
 
         usable_road = road if self._road_ok(road, state.map_heading) else None
+        if usable_road is not None and loc is not None and not self._agrees_with_map(
+                usable_road, loc.s, state.turned_s):
+            usable_road = None
         road_dir = self._road_direction(usable_road, loc, None, state.map_heading,
                                         state.turned_s)
         if abs(wrap_angle(road_dir - state.map_heading)) > cfg.realign_rad:
@@ -124,6 +127,17 @@ class GoalManager:
     def _road_ok(road: RoadEstimate | None, map_heading: float) -> bool:
         return (road is not None and road.valid
                 and abs(wrap_angle(road.road_direction - map_heading)) < _STALE_ROAD_RAD)
+
+    def _agrees_with_map(self, road: RoadEstimate, s: float, turned_s: float) -> bool:
+        """The road direction is within ``map_agree_rad`` of the route near ``s``."""
+        cfg = self.config
+        if cfg.map_agree_rad <= 0.0:
+            return True
+        start = max(s - cfg.map_agree_behind_m, turned_s + _PAST_TURN_M)
+        stop = max(start, s + cfg.goal_distance_m)
+        ss = np.clip(np.linspace(start, stop, 16), 0.0, self.route.length)
+        off = np.abs(wrap_angle(road.road_direction - self.route.point_at(ss)[1]))
+        return bool(np.min(off) <= cfg.map_agree_rad)
 
     def _road_direction(self, road: RoadEstimate | None, loc: LocationEstimate | None,
                         heading: float | None, fallback: float | None,
