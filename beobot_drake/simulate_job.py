@@ -18,6 +18,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from tqdm import tqdm
 
 from beobot_drake.analysis.brain_summary import brain_summary
+from beobot_drake.analysis.localization_metrics import write_landmark_matches
 from beobot_drake.analysis.run_metrics import motion_metrics
 from beobot_drake.analysis.timeline_chart import draw_timelines
 from beobot_drake.analysis.trace_io import load_trace
@@ -136,7 +137,7 @@ def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
     brain = {}
     if loop.brain_log is not None:
         brain = brain_summary(loop.brain_log.rows, log, load_world(scenario.world.campus).topo,
-                              loop.route)
+                              loop.route, loop.brain_log.matches)
     return _base_summary(loop, scenario, facts, m, clog) | brain
 
 
@@ -173,11 +174,15 @@ def _collision_xy(loop: ClosedLoop, log: np.ndarray) -> np.ndarray:
 
 
 def write_outputs(loop: ClosedLoop, scenario: Scenario, summary: dict, out: Path) -> None:
-    """trace.csv, schedule.csv, trajectory.png, timeline PNGs, summary.json (last)."""
+    """trace.csv, schedule.csv, landmark_matches.csv, trajectory.png, timeline PNGs,
+    summary.json (last)."""
     world = load_world(scenario.world.campus)
     log = loop.station.ground_truth_log.array()
     loop.trace.write_csv(out / "trace.csv")
     _write_schedule(loop, out / "schedule.csv")
+    if loop.brain_log is not None and loop.brain_log.matches:
+        write_landmark_matches(out / "landmark_matches.csv", loop.route,
+                               loop.brain_log.matches, log)
     boxes, circles = world.campus.footprint_arrays()
     plot_trajectory(out / "trajectory.png", roads=world.topo.road_polylines(), boxes=boxes,
                     circles=circles, route=loop.route.points, log=log,
@@ -210,6 +215,11 @@ def format_summary(s: dict) -> str:
         rows.append(("loc error", f"median {s['loc_error_median_m']:.2f} m, p75 "
                                   f"{s['loc_error_p75_m']:.2f} m, max {s['loc_error_max_m']:.2f} m"
                                   f" (paper: median 0.97, max 7.15)"))
+    if "landmark_matches" in s:
+        rows.append(("landmarks", f"{s['landmark_matches']} matches, error median "
+                                  f"{s['landmark_match_error_median_m']:.2f} m, p95 "
+                                  f"{s['landmark_match_error_p95_m']:.2f} m, "
+                                  f"{s['landmark_match_outliers']} over 3 m"))
     if "avoidance_time_s" in s:
         rows.append(("avoiding", f"{s['avoidance_time_s']:.1f} s"))
         rows.append(("guidance", ", ".join(f"{k} {100 * v:.0f}%"
@@ -250,6 +260,6 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     print(format_summary(summary))
     frames = ", frames/" if options.frames is not None else ""
     print(f"{'outputs':>12}: {options.out}/ (trajectory.png, timeline_fig14_all.png, "
-          f"trace.csv, schedule.csv, summary.json{frames})")
+          f"trace.csv, schedule.csv, landmark_matches.csv, summary.json{frames})")
     return summary
 

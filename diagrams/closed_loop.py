@@ -89,7 +89,7 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
             for name in localizer.sensor_inputs:
                 b.Connect(st.GetOutputPort(name), lz.GetInputPort(name))
             log = b.AddSystem(BrainLog(BRAIN_LOG_PERIOD))
-            b.Connect(lz.GetOutputPort("location"), log.GetInputPort("location"))
+            _connect_log(b, lz, log)
         diagram = _build(b)
         ctx_of = driver.GetMyContextFromRoot
         return ClosedLoop(diagram, station, station.diagram, trace, route,
@@ -104,9 +104,7 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
         b.Connect(st.GetOutputPort(name), br.GetInputPort(name))
     b.Connect(br.GetOutputPort("motor_command"), st.GetInputPort("motor_command"))
     log = b.AddSystem(BrainLog(BRAIN_LOG_PERIOD))
-    for name in ("location", "nav_goal", "plan_mode"):
-        if br.HasOutputPort(name):
-            b.Connect(br.GetOutputPort(name), log.GetInputPort(name))
+    _connect_log(b, br, log)
     visuals = AddNavigationVisuals(
         b, brain, st, topo=world.topo, route=route,
         out_dir=frames_dir if frames is not None else None, window=frames, meshcat=meshcat,
@@ -123,6 +121,13 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
     return ClosedLoop(diagram, station, station.diagram, trace, route, list(schedule.values()),
                       progress=progress, brain=brain, brain_system=brain.diagram, brain_log=log,
                       visuals=visuals)
+
+
+def _connect_log(b: DiagramBuilder, brain: Diagram, log: BrainLog) -> None:
+    """Every BrainLog input the brain (or the manual run's localizer) exports."""
+    for name in ("location", "nav_goal", "plan_mode", "landmark_match"):
+        if brain.HasOutputPort(name):
+            b.Connect(brain.GetOutputPort(name), log.GetInputPort(name))
 
 
 def _sensors(station: Diagram) -> tuple[str, ...]:

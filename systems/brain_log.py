@@ -7,11 +7,14 @@
     - location
     - nav_goal
     - plan_mode
+    - landmark_match
     output_ports: []
 
 Samples at ``period`` (30 Hz: §4.1 samples the localization error at 30 Hz)
 the latest location estimate, the goal manager's mode and the planner's
-mode. It never feeds back into the run; the summary reads ``rows``.
+mode, and keeps each new landmark match with the time MCL could first use it
+(``matches``). It never feeds back into the run; the summary reads ``rows``
+and ``matches``.
 """
 
 import math
@@ -19,6 +22,7 @@ import math
 from pydrake.common.value import Value
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from beobot_drake.localization.observations import LandmarkMatch
 from beobot_drake.systems.port_values import read_input
 
 
@@ -31,13 +35,19 @@ class BrainLog(LeafSystem):
         self._loc = self.DeclareAbstractInputPort("location", Value[object](None))
         self._goal = self.DeclareAbstractInputPort("nav_goal", Value[object](None))
         self._plan = self.DeclareAbstractInputPort("plan_mode", Value[object](None))
+        self._match = self.DeclareAbstractInputPort("landmark_match", Value[object](None))
         self.rows: list[tuple[float, float, bool, str, bool, bool, str]] = []
+        self.matches: list[tuple[float, LandmarkMatch]] = []
         self.DeclarePeriodicPublishEvent(period, 0.0, self._sample)
 
     def _sample(self, context) -> EventStatus:
         loc = read_input(self._loc, context)
         goal = read_input(self._goal, context)
         plan = read_input(self._plan, context)
+        match = read_input(self._match, context)
+        if match is not None and (not self.matches or self._key(self.matches[-1][1])
+                                  != self._key(match)):
+            self.matches.append((context.get_time(), match))
         self.rows.append((
             context.get_time(),
             math.nan if loc is None else float(loc.s),
@@ -47,3 +57,7 @@ class BrainLog(LeafSystem):
             bool(goal is not None and goal.stop),
             plan if isinstance(plan, str) else ""))
         return EventStatus.Succeeded()
+
+    @staticmethod
+    def _key(match: LandmarkMatch) -> tuple[float, int]:
+        return match.stamp, match.landmark_id

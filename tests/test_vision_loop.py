@@ -62,6 +62,9 @@ def test_drives_on_the_road_and_localizes(vision_run) -> None:
     assert summary["loc_valid_fraction"] > 0.9
     assert summary["loc_error_median_m"] < 1.0
     assert summary["loc_error_max_m"] < 3.0
+    # The matches MCL received, located against the truth when they arrived.
+    assert summary["landmark_matches"] >= 3
+    assert summary["landmark_match_error_median_m"] < 1.5
 
 
 def test_a_manual_drive_is_localized_from_vision(vision_run) -> None:

@@ -4,7 +4,10 @@
 - ``avoidance_time_s``: seconds the planner spent in an obstacle-avoidance
   maneuver (its ``avoid``, ``no_path_straight`` and ``spin`` modes);
 - ``guidance_modes``: the fraction of time the goal manager steered by the
-  road estimate, the route map or heading hold (§3.2.3 degraded modes).
+  road estimate, the route map or heading hold (§3.2.3 degraded modes);
+- ``landmark_*``: the landmark matches MCL received (§3.1, Eqs. 2-4) and,
+  for evaluation only, how far each put the robot from the truth at the
+  time it arrived (``landmark_match_error``).
 """
 
 from __future__ import annotations
@@ -13,15 +16,25 @@ from collections import Counter
 
 import numpy as np
 
-from beobot_drake.analysis.localization_metrics import avoidance_time, localization_error
+from beobot_drake.analysis.localization_metrics import (
+    avoidance_time,
+    landmark_match_errors,
+    localization_error,
+)
+from beobot_drake.localization.observations import LandmarkMatch
 from beobot_drake.world.topological_map import Route, TopologicalMap
 
 AVOIDING_MODES = {"avoid", "no_path_straight", "spin"}
 
 
+# A match this far from the truth is beyond the simulated goal's 3 m maximum.
+LANDMARK_OUTLIER_M = 3.0
+
+
 def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
-                  route: Route) -> dict:
-    """Figures from ``BrainLog.rows`` (t, s, valid, goal mode, turning, stop, plan mode)."""
+                  route: Route, matches: list[tuple[float, LandmarkMatch]] = ()) -> dict:
+    """Figures from ``BrainLog.rows`` (t, s, valid, goal mode, turning, stop, plan mode)
+    and ``BrainLog.matches`` (arrival time, match)."""
     if not rows:
         return {}
     t = np.array([r[0] for r in rows], float)
@@ -42,4 +55,10 @@ def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
         out |= {"loc_error_median_m": err.median_m, "loc_error_p75_m": err.p75_m,
                 "loc_error_max_m": err.max_m, "loc_error_windows": err.windows,
                 "loc_valid_fraction": err.valid_fraction}
+    lm_err = landmark_match_errors(route, matches, gt_log)
+    if len(lm_err):
+        out |= {"landmark_matches": len(lm_err),
+                "landmark_match_error_median_m": float(np.median(lm_err)),
+                "landmark_match_error_p95_m": float(np.percentile(lm_err, 95)),
+                "landmark_match_outliers": int(np.sum(lm_err > LANDMARK_OUTLIER_M))}
     return out

@@ -8,10 +8,14 @@ and maximum of the window means (the paper: median 0.97 m, max 7.15 m).
 
 from __future__ import annotations
 
+import csv
+import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from beobot_drake.localization.observations import LandmarkMatch, match_arc_length
 from beobot_drake.world.topological_map import Route, TopologicalMap
 
 WINDOW = 30
@@ -37,14 +41,58 @@ def localization_error(topo: TopologicalMap, route: Route, t_est: np.ndarray,
     valid = np.isfinite(s_est)
     if valid.sum() < WINDOW or len(gt_log) < 2:
         return None
-    gx = np.interp(t_est[valid], gt_log[:, 0], gt_log[:, 1])
-    gy = np.interp(t_est[valid], gt_log[:, 0], gt_log[:, 2])
-    s_true = route.project(np.c_[gx, gy])[0]
+    s_true = true_arc_length(route, t_est[valid], gt_log)
     err = np.asarray(topo.graph_distance(route, s_est[valid], s_true), float)
     n = len(err) // WINDOW
     means = err[: n * WINDOW].reshape(n, WINDOW).mean(axis=1)
     return LocalizationError(float(np.median(means)), float(np.percentile(means, 75)),
                              float(means.max()), n, float(valid.mean()))
+
+
+def true_arc_length(route: Route, t: np.ndarray, gt_log: np.ndarray) -> np.ndarray:
+    """The truth's arc length on ``route`` at times ``t`` (``gt_log`` rows [t, x, y, ...])."""
+    gx = np.interp(t, gt_log[:, 0], gt_log[:, 1])
+    gy = np.interp(t, gt_log[:, 0], gt_log[:, 2])
+    return np.asarray(route.project(np.c_[gx, gy])[0], float)
+
+
+def _located(route: Route, matches: list[tuple[float, LandmarkMatch]]):
+    """(arrival time, match, arc length) of the matches whose landmark is on ``route``."""
+    rows = [(t, m, match_arc_length(route, m)) for t, m in matches]
+    return [r for r in rows if r[2] is not None]
+
+
+def landmark_match_errors(route: Route, matches: list[tuple[float, LandmarkMatch]],
+                          gt_log: np.ndarray) -> np.ndarray:
+    """|where each match puts the robot - the truth| (m) when it arrives; matches whose
+    landmark is off the route are left out."""
+    located = _located(route, matches)
+    if not located or len(gt_log) < 2:
+        return np.zeros(0)
+    t = np.array([r[0] for r in located])
+    s = np.array([r[2] for r in located])
+    return np.abs(s - true_arc_length(route, t, gt_log))
+
+
+LANDMARK_CSV_COLUMNS = ("arrival_s", "frame_stamp_s", "landmark_id", "segment", "offset_m",
+                        "score", "match_s_m", "true_s_m", "error_m")
+
+
+def write_landmark_matches(path: Path, route: Route,
+                           matches: list[tuple[float, LandmarkMatch]],
+                           gt_log: np.ndarray) -> None:
+    """One CSV row per landmark match on the route; ``true_s_m`` and ``error_m`` are
+    evaluation only (the truth at arrival)."""
+    located = _located(route, matches)
+    true_s = (true_arc_length(route, np.array([r[0] for r in located]), gt_log)
+              if located and len(gt_log) >= 2 else [math.nan] * len(located))
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(LANDMARK_CSV_COLUMNS)
+        for (t, m, s), s_true in zip(located, true_s, strict=True):
+            w.writerow([f"{t:.3f}", f"{m.stamp:.3f}", m.landmark_id, m.segment_id,
+                        f"{m.offset_m:.3f}", f"{m.score:.3f}", f"{s:.3f}", f"{s_true:.3f}",
+                        f"{abs(s - s_true):.3f}"])
 
 
 def avoidance_time(t: np.ndarray, plan_mode: list[str], avoiding_modes: set[str]) -> float:

@@ -78,7 +78,11 @@ import numpy as np
 from scipy.special import erfc
 
 from beobot_drake.localization.localization_config import MclConfig
-from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
+from beobot_drake.localization.observations import (
+    LandmarkMatch,
+    SegmentLikelihood,
+    match_arc_length,
+)
 from beobot_drake.localization.odometry_filter import longitudinal_motion
 from beobot_drake.messages import Immutable, LocationEstimate
 from beobot_drake.world.topological_map import Route
@@ -129,7 +133,6 @@ class TopologicalMcl:
         self._n_weighted = int(round(config.resample_by_weight_fraction * n))
         # "More than 75%": the smallest count that exceeds the fraction.
         self._n_collapse = min(n, math.floor(config.collapse_fraction * n) + 1)
-        self._seg_index = {sid: k for k, sid in enumerate(route.segments)}
         self._lik_ids: tuple[str, ...] = ()
         self._lik_cols = np.zeros(0, dtype=int)
 
@@ -208,12 +211,7 @@ class TopologicalMcl:
 
     def landmark_location(self, match: LandmarkMatch) -> float | None:
         """Route arc length where the match puts the robot now, or None if off the route."""
-        k = self._seg_index.get(match.segment_id)
-        if k is None:
-            return None
-        s, _, _, _ = self.route.project(np.array([match.x, match.y]))
-        s = min(max(s, self.route.segment_s[k]), self.route.segment_s[k + 1])
-        return float(np.clip(s + match.offset_m, 0.0, self.route.length))
+        return match_arc_length(self.route, match)
 
     def weigh_landmark(self, p: Particles, match: LandmarkMatch) -> Particles:
         """Eq. 4 for one matched region: the Gaussian tail beyond the particle's distance."""
