@@ -156,3 +156,24 @@ def test_a_road_estimate_that_misses_a_small_bend_is_not_followed() -> None:
     _, goal = paper.step(st, 10.0, location=past, road=_road(h_old, lateral=0.5),
                          odometry=_odo(h_old), imu_heading=None)
     assert goal.mode == "road"
+
+
+def test_road_guided_goal_carries_the_road_corridor(route) -> None:
+    gm = GoalManager(route, GoalManagerConfig())
+    h = route.point_at(20.0)[1]
+    half = 0.5 * float(route.width_at(20.0)) - GoalManagerConfig().corridor_margin_m
+    # Robot 1.2 m left of the centre: the corridor is centred 1.2 m to its right.
+    _, goal = gm.step(GoalState(), 0.0, location=_loc(route, 20.0), road=_road(h, lateral=1.2),
+                      odometry=_odo(h), imu_heading=None)
+    assert goal.mode == "road" and goal.corridor == pytest.approx((-1.2, half))
+    # Not localized (no road width) or not steering by the road: no corridor.
+    _, goal = gm.step(GoalState(), 0.0, location=None, road=_road(h, lateral=1.2),
+                      odometry=_odo(h), imu_heading=None)
+    assert goal.corridor is None
+    _, goal = gm.step(GoalState(), 0.0, location=_loc(route, 20.0), road=None,
+                      odometry=_odo(h), imu_heading=None)
+    assert goal.mode == "route" and goal.corridor is None
+    off = GoalManager(route, GoalManagerConfig(road_corridor=False))
+    _, goal = off.step(GoalState(), 0.0, location=_loc(route, 20.0), road=_road(h, 1.2),
+                       odometry=_odo(h), imu_heading=None)
+    assert goal.corridor is None

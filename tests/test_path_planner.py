@@ -295,3 +295,24 @@ def test_figures_render_and_frames_are_written(tmp_path):
     assert len(files) == 2
     for f in files:
         assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_detour_around_an_obstacle_stays_on_the_road_side():
+    # A 1.2 m wide block 3 m ahead, free space on both sides. Without a corridor A*
+    # may pass either side; with the road to the left it passes left, and with the
+    # road to the right, right. corridor_cost 0 ignores the corridor.
+    occ = free()
+    occ[26:30, 28:37] = 1.0  # rows 3-3.3 m ahead, columns l = -0.6 .. +0.6 m
+
+    def side(corridor, cfg=CFG) -> float:
+        _, _, debug = PathPlanner(cfg).plan(local_map(occ), goal(corridor=corridor), odom(),
+                                            PlannerState())
+        assert debug.mode in ("path", "avoid")
+        pts = local_map(occ).cell_center(debug.astar_path[:, 0], debug.astar_path[:, 1])
+        beside = (pts[:, 0] > 2.8) & (pts[:, 0] < 3.5)
+        return float(np.mean(pts[beside, 1]))
+
+    assert side((1.5, 2.0)) > 0.6  # road l = -0.5 .. 3.5 m: the path passes left
+    assert side((-1.5, 2.0)) < -0.6
+    paper = PlannerConfig(corridor_cost=0.0)
+    assert np.sign(side((1.5, 2.0), paper)) == np.sign(side((-1.5, 2.0), paper))

@@ -36,6 +36,12 @@ class GoalManagerConfig:
     realign_rad: float = math.radians(8.0)
     map_agree_rad: float = math.radians(6.0)
     map_agree_behind_m: float = 3.0
+    # While steering by the road and localized, the goal carries the road as a
+    # corridor (NavGoal.corridor): centred where the road estimate puts the
+    # centre, as wide as the map's road width there less corridor_margin_m on
+    # each side. False sends none (§3.2.3 as written).
+    road_corridor: bool = True
+    corridor_margin_m: float = 0.5
     stop_tolerance_m: float = 0.3
     map_half_width_m: float = 4.8
     timing: Timing = field(default_factory=lambda: periodic(20.0, offset=0.002))

@@ -10,7 +10,10 @@ It owns the topological path (the route: its endpoints and its edge list,
   outgoing edges: the goal moves to the new direction, the robot turns, and
   once its heading is aligned the map heading is rotated so the goal is
   straight ahead again;
-- at the destination it requests a stop.
+- at the destination it requests a stop;
+- while it steers by the road and is localized, the goal carries the road
+  as a corridor (the road estimate's centre, the map's road width) that the
+  planner's A* prefers to stay in.
 
 Degraded modes (§3.2.3, last paragraph): with no localization the robot keeps
 to the road (no turns, no stop); with no road estimate either, it holds the
@@ -110,8 +113,13 @@ class GoalManager:
             remaining = self.route.length - loc.s
             distance = float(np.clip(remaining, cfg.stop_tolerance_m, distance))
             speed = min(speed, max(0.2, 0.5 * remaining))
+        corridor = None
+        if mode == "road" and loc is not None and cfg.road_corridor:
+            half = 0.5 * float(self.route.width_at(loc.s)) - cfg.corridor_margin_m
+            if half > 0.0:
+                corridor = (-float(usable_road.lateral), half)
         return state, self._goal(t, state.map_heading, desired, speed, distance=distance,
-                                 mode=mode)
+                                 mode=mode, corridor=corridor)
 
     def _maybe_start_turn(self, state: GoalState, s: float) -> GoalState:
         idx = state.next_turn
@@ -152,7 +160,7 @@ class GoalManager:
 
     def _goal(self, t: float, map_heading: float, direction: float, speed: float, *,
               distance: float | None = None, stop: bool = False, turning: bool = False,
-              mode: str) -> NavGoal:
+              mode: str, corridor: tuple[float, float] | None = None) -> NavGoal:
         """The goal ``distance`` ahead in ``direction``, in the map metric frame."""
         d = self.config.goal_distance_m if distance is None else distance
         phi = float(wrap_angle(direction - map_heading))
@@ -164,4 +172,5 @@ class GoalManager:
             lat = float(np.clip(d * math.tan(phi), -self.config.map_half_width_m,
                                 self.config.map_half_width_m))
         return NavGoal(stamp=t, map_heading=float(map_heading), goal=(f, lat),
-                       speed=float(speed), stop=stop, turning=turning, mode=mode)
+                       speed=float(speed), stop=stop, turning=turning, mode=mode,
+                       corridor=corridor)

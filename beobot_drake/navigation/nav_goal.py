@@ -18,6 +18,8 @@ class NavGoal(Immutable):
     layer. ``speed`` is the target speed (m/s); ``stop`` requests zero motion
     (destination reached); ``turning`` is True during a turn procedure; ``mode``
     names the source of guidance ("route", "road", "heading_hold").
+    ``corridor`` is the road as (l of its centre, half-width) in the map
+    metric frame, or None: the planner prefers paths that stay inside it.
     """
 
     stamp: float
@@ -27,3 +29,4 @@ class NavGoal(Immutable):
     stop: bool = False
     turning: bool = False
     mode: str = "route"
+    corridor: tuple[float, float] | None = None

@@ -172,6 +172,8 @@ class PathPlanner:
 
         prev = odometry_to_cells(local_map, state.previous_path, odometry)
         f_map = biased_cost(local_map.occupancy, local_map.cost, prev, cfg.astar)
+        if goal.corridor is not None and cfg.corridor_cost > 0.0:
+            f_map = _off_road_cost(local_map, f_map, goal.corridor, cfg.corridor_cost)
         start = (local_map.robot_row, local_map.robot_col)
         goal_cell = self._goal_cell(local_map, goal.goal)
         result = search(f_map, start, goal_cell) if goal_cell is not None else None
@@ -347,6 +349,19 @@ class PathPlanner:
         if math.hypot(point[0], point[1]) < 0.05:
             return heading, float(arc[-1])
         return math.atan2(point[1], point[0]), float(arc[-1])
+
+
+def _off_road_cost(local_map: LocalMap, f_map: np.ndarray, corridor: tuple[float, float],
+                   cost: float) -> np.ndarray:
+    """``f_map`` with the free cells outside the road corridor raised to ``cost``."""
+    centre, half = corridor
+    cols = np.arange(f_map.shape[1])
+    lat = local_map.cell_center(np.zeros_like(cols), cols)[:, 1]
+    outside = np.abs(lat - centre) > half
+    out = f_map.copy()
+    off = out[:, outside]
+    out[:, outside] = np.where(off >= OCCUPIED, off, np.maximum(off, cost))
+    return out
 
 
 def _deviation(path: np.ndarray) -> float:

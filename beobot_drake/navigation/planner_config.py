@@ -158,6 +158,10 @@ class PlannerConfig:
     # line to its end; "yield" when a moving obstacle holds the command to this speed.
     avoid_deviation_m: float = 0.3
     yield_speed_mps: float = 0.2
+    # Cells outside the goal's road corridor (NavGoal.corridor) weigh this in
+    # A* (unknown cells weigh 0.99): a detour off the road is taken only when
+    # the road itself is blocked. 0 ignores the corridor (§3.2.3 as written).
+    corridor_cost: float = 0.99
     # Triggered by the grid map output, 12 ms for A* + EB + DWA (§3.2.3, Fig. 14).
     timing: Timing = field(
         default_factory=lambda: Timing(after="grid_map", latency=Latency(mean=0.012)))
