@@ -308,6 +308,7 @@ def test_a_detour_around_an_obstacle_stays_on_the_road_side():
         _, _, debug = PathPlanner(cfg).plan(local_map(occ), goal(corridor=corridor), odom(),
                                             PlannerState())
         assert debug.mode in ("path", "avoid")
+        assert debug.corridor == (corridor if cfg.corridor_cost > 0 else None)  # for the figures
         pts = local_map(occ).cell_center(debug.astar_path[:, 0], debug.astar_path[:, 1])
         beside = (pts[:, 0] > 2.8) & (pts[:, 0] < 3.5)
         return float(np.mean(pts[beside, 1]))

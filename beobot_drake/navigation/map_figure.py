@@ -73,6 +73,18 @@ def _footprint(local_map: LocalMap, half: float) -> np.ndarray:
     return to_pixels(local_map, corners @ np.array([[c, s], [-s, c]]))
 
 
+def _draw_corridor(ax, local_map: LocalMap, corridor: tuple[float, float]) -> None:
+    """The road corridor's two edges, lines along the map's up axis."""
+    rows = local_map.occupancy.shape[0]
+    f = np.array([(local_map.robot_row - rows) * local_map.cell,
+                  local_map.robot_row * local_map.cell])
+    centre, half = corridor
+    for k, edge in enumerate((centre - half, centre + half)):
+        p = to_pixels(local_map, np.c_[f, np.full(2, edge)])
+        ax.plot(p[:, 0], p[:, 1], "--", color="purple", lw=1,
+                label="road corridor" if k == 0 else None)
+
+
 def plan_axes(ax, local_map: LocalMap, debug: PlanDebug | None, half: float) -> None:
     ax.imshow(d_image(local_map.occupancy), interpolation="nearest")
     obs = to_pixels(local_map, np.asarray(local_map.obstacles).reshape(-1, 2))
@@ -89,6 +101,8 @@ def plan_axes(ax, local_map: LocalMap, debug: PlanDebug | None, half: float) -> 
             ax.plot(p[:, 0], p[:, 1], "-", color="orange", lw=2, label="DWA")
         if debug.goal_cell is not None:
             ax.plot(debug.goal_cell[1], debug.goal_cell[0], "*", color="magenta", ms=9)
+        if debug.corridor is not None:
+            _draw_corridor(ax, local_map, debug.corridor)
     ax.add_patch(Polygon(_footprint(local_map, half), closed=True, fill=False, ec="red", lw=1.5))
     centre = to_pixels(local_map, np.zeros(2))
     ax.add_patch(Circle(tuple(centre), 0.6 * half / local_map.cell, color="red"))

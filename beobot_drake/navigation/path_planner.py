@@ -120,7 +120,8 @@ class PlanDebug(Immutable):
     ``astar_path`` (K, 2) int cells; ``smoothed`` (N, 2) and ``arc`` (T, 3) in
     the map metric frame (f, l[, yaw]); ``f_map`` is F of Eq. 9; ``mode`` one of
     ``MODES``; ``dwa_kind`` the DWA outcome ("window", "rotate", "stop", or ""
-    when the DWA did not run); ``movers`` the moving obstacles the DWA saw.
+    when the DWA did not run); ``movers`` the moving obstacles the DWA saw;
+    ``corridor`` the road corridor A* weighed (NavGoal.corridor), or None.
     """
 
     mode: str
@@ -133,6 +134,7 @@ class PlanDebug(Immutable):
     target_speed: float = 0.0
     dwa_kind: str = ""
     movers: MovingObstacles = field(default=NO_MOVERS, repr=False)
+    corridor: tuple[float, float] | None = None
 
 
 class PathPlanner:
@@ -211,7 +213,8 @@ class PathPlanner:
                               smoothed)
         state = replace(state, command=(res.v, res.omega))
         debug = PlanDebug(mode, astar_path, smoothed, res.arc, f_map, goal_cell,
-                          target_heading, speed, res.kind, movers)
+                          target_heading, speed, res.kind, movers,
+                          goal.corridor if cfg.corridor_cost > 0.0 else None)
         return MotorCommand(t, res.v, res.omega), state, debug
 
     # ---- pieces -------------------------------------------------------------
