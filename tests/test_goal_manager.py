@@ -177,3 +177,9 @@ def test_road_guided_goal_carries_the_road_corridor(route) -> None:
     _, goal = off.step(GoalState(), 0.0, location=_loc(route, 20.0), road=_road(h, 1.2),
                        odometry=_odo(h), imu_heading=None)
     assert goal.corridor is None
+
+
+@pytest.mark.parametrize("field", ["map_agree_rad", "map_agree_behind_m", "corridor_margin_m"])
+def test_bad_config_names_the_field(route, field) -> None:
+    with pytest.raises(ValueError, match=f"navigation.goal.{field}.*-1.0"):
+        GoalManager(route, GoalManagerConfig(**{field: -1.0}))

@@ -317,3 +317,9 @@ def test_a_detour_around_an_obstacle_stays_on_the_road_side():
     assert side((-1.5, 2.0)) < -0.6
     paper = PlannerConfig(corridor_cost=0.0)
     assert np.sign(side((1.5, 2.0), paper)) == np.sign(side((-1.5, 2.0), paper))
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.0, float("nan")])
+def test_corridor_cost_must_leave_the_cells_passable(bad):
+    with pytest.raises(ValueError, match="corridor_cost"):
+        PathPlanner(PlannerConfig(corridor_cost=bad))

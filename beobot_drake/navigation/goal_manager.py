@@ -59,6 +59,11 @@ class GoalManager:
     """Turns the route, the location and the road estimate into ``NavGoal`` values."""
 
     def __init__(self, route: Route, config: GoalManagerConfig) -> None:
+        for name in ("map_agree_rad", "map_agree_behind_m", "corridor_margin_m"):
+            value = getattr(config, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"navigation.goal.{name}: must be a finite number >= 0, "
+                                 f"got {value!r}")
         self.route = route
         self.config = config
         self.turns: tuple[Intersection, ...] = tuple(

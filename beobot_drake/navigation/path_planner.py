@@ -141,6 +141,10 @@ class PathPlanner:
     """A* + elastic band + DWA with the §3.2.3 fallbacks (see module doc)."""
 
     def __init__(self, config: PlannerConfig) -> None:
+        if not 0.0 <= config.corridor_cost < OCCUPIED:
+            # At 1 the cells outside the road would be walls: no edges into them.
+            raise ValueError(f"navigation.planner.corridor_cost: must be in [0, 1), got "
+                             f"{config.corridor_cost!r}")
         self.config = config
         self.dwa = DynamicWindow(config.robot, config.dwa)
         self.tracker = ObstacleTracker(config.tracker)
