@@ -183,3 +183,27 @@ def test_road_guided_goal_carries_the_road_corridor(route) -> None:
 def test_bad_config_names_the_field(route, field) -> None:
     with pytest.raises(ValueError, match=f"navigation.goal.{field}.*-1.0"):
         GoalManager(route, GoalManagerConfig(**{field: -1.0}))
+
+
+def test_stops_by_dead_reckoning_when_the_location_turns_invalid_near_the_goal(route) -> None:
+    gm = GoalManager(route, GoalManagerConfig())
+    h = route.point_at(route.length)[1]
+
+    def odo(distance):
+        return Odometry(0.0, h, distance, 0.0, 0.0, 0.5, 0.0)
+
+    fix = _loc(route, route.length - 4.0)
+    st, goal = gm.step(GoalState(next_turn=len(gm.turns)), 0.0, location=fix, road=_road(h),
+                       odometry=odo(100.0), imu_heading=None)
+    assert not goal.stop
+    lost = LocationEstimate(1.0, fix.segment, fix.fraction, fix.s, fix.x, fix.y, 5.0, False)
+    st, goal = gm.step(st, 2.0, location=lost, road=_road(h), odometry=odo(102.0),
+                       imu_heading=None)
+    assert not goal.stop  # 2 m to go
+    st, goal = gm.step(st, 5.0, location=lost, road=_road(h), odometry=odo(103.9),
+                       imu_heading=None)
+    assert goal.stop  # 3.9 m driven of the 4 m: within the 0.3 m tolerance
+    # Never localized: no stop, whatever the odometry says (§3.2.3 degraded mode).
+    _, goal = gm.step(GoalState(next_turn=len(gm.turns)), 0.0, location=lost, road=_road(h),
+                      odometry=odo(1e4), imu_heading=None)
+    assert not goal.stop

@@ -17,7 +17,10 @@ It owns the topological path (the route: its endpoints and its edge list,
 
 Degraded modes (§3.2.3, last paragraph): with no localization the robot keeps
 to the road (no turns, no stop); with no road estimate either, it holds the
-heading it had when the system started.
+heading it had when the system started. While the location estimate is not
+valid after having been, the stop uses the last valid location advanced by
+the odometry since (a cloud that spread out near the destination would
+otherwise drive the robot past it).
 """
 
 from __future__ import annotations
@@ -53,6 +56,9 @@ class GoalState:
     stopped: bool = False
     # Arc length of the last completed turn's node.
     turned_s: float = -math.inf
+    # The last valid location's arc length and the odometry distance then.
+    fix_s: float = math.nan
+    fix_distance: float = math.nan
 
 
 class GoalManager:
@@ -81,7 +87,9 @@ class GoalManager:
         if state.map_heading is None:
             start_dir = self._road_direction(road, loc, heading, None)
             state = replace(state, map_heading=start_dir, hold_heading=heading)
-        if loc is not None and loc.s >= self.route.length - cfg.stop_tolerance_m:
+        if loc is not None and odometry is not None:
+            state = replace(state, fix_s=loc.s, fix_distance=odometry.distance)
+        if self._reached_goal(loc, odometry, state):
             state = replace(state, stopped=True)
         if state.stopped:
             return state, self._goal(t, state.map_heading, 0.0, 0.0, stop=True, mode="route")
@@ -125,6 +133,18 @@ class GoalManager:
                 corridor = (-float(usable_road.lateral), half)
         return state, self._goal(t, state.map_heading, desired, speed, distance=distance,
                                  mode=mode, corridor=corridor)
+
+    def _reached_goal(self, loc: LocationEstimate | None, odometry: Odometry | None,
+                      state: GoalState) -> bool:
+        """The location, or while it is not valid the last valid one advanced by the
+        odometry since, is within ``stop_tolerance_m`` of the destination."""
+        if loc is not None:
+            s = loc.s
+        elif odometry is not None and math.isfinite(state.fix_s):
+            s = state.fix_s + odometry.distance - state.fix_distance
+        else:
+            return False
+        return s >= self.route.length - self.config.stop_tolerance_m
 
     def _maybe_start_turn(self, state: GoalState, s: float) -> GoalState:
         idx = state.next_turn
