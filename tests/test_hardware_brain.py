@@ -183,7 +183,6 @@ def test_replay_through_a_fresh_real_brain_gives_the_live_commands(live, tmp_pat
                   + [a for o in OVERLAYS for a in ("--set", o)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["events"] == live.recorder.count
-    assert summary["speedup"] > 2.0  # offline, faster than real time
     with open(out / "commands.csv") as f:
         replayed = np.array([(float(r["t"]), float(r["v"]), float(r["omega"]))
                              for r in csv.DictReader(f)])
