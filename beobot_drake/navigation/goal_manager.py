@@ -106,10 +106,7 @@ class GoalManager:
                 return state, self._goal(t, state.map_heading, state.turn_target,
                                          cfg.turn_speed, turning=True, mode="route")
 
-        usable_road = road if self._road_ok(road, state.map_heading) else None
-        if usable_road is not None and loc is not None and not self._agrees_with_map(
-                usable_road, loc.s, state.turned_s):
-            usable_road = None
+        usable_road = road if self._road_ok(road, state, loc) else None
         road_dir = self._road_direction(usable_road, loc, None, state.map_heading,
                                         state.turned_s)
         if abs(wrap_angle(road_dir - state.map_heading)) > cfg.realign_rad:
@@ -156,10 +153,13 @@ class GoalManager:
             state = replace(state, turn_target=target)
         return state
 
-    @staticmethod
-    def _road_ok(road: RoadEstimate | None, map_heading: float) -> bool:
+    def _road_ok(self, road: RoadEstimate | None, state: GoalState,
+                 loc: LocationEstimate | None) -> bool:
+        """A valid road estimate, not stale after a turn and, while localized, agreeing
+        with the map's direction near the location."""
         return (road is not None and road.valid
-                and abs(wrap_angle(road.road_direction - map_heading)) < _STALE_ROAD_RAD)
+                and abs(wrap_angle(road.road_direction - state.map_heading)) < _STALE_ROAD_RAD
+                and (loc is None or self._agrees_with_map(road, loc.s, state.turned_s)))
 
     def _agrees_with_map(self, road: RoadEstimate, s: float, turned_s: float) -> bool:
         """The road direction is within ``map_agree_rad`` of the route near ``s``."""
