@@ -56,22 +56,24 @@ def true_arc_length(route: Route, t: np.ndarray, gt_log: np.ndarray) -> np.ndarr
     return np.asarray(route.project(np.c_[gx, gy])[0], float)
 
 
-def _located(route: Route, matches: list[tuple[float, LandmarkMatch]]):
-    """(arrival time, match, arc length) of the matches whose landmark is on ``route``."""
+def _located(route: Route, matches: list[tuple[float, LandmarkMatch]], gt_log: np.ndarray):
+    """(arrival time, match, arc length) of the matches whose landmark is on ``route``,
+    and the truth's arc length at each arrival (NaN without a ground-truth log)."""
     rows = [(t, m, match_arc_length(route, m)) for t, m in matches]
-    return [r for r in rows if r[2] is not None]
+    rows = [r for r in rows if r[2] is not None]
+    if rows and len(gt_log) >= 2:
+        return rows, true_arc_length(route, np.array([r[0] for r in rows]), gt_log)
+    return rows, np.full(len(rows), math.nan)
 
 
 def landmark_match_errors(route: Route, matches: list[tuple[float, LandmarkMatch]],
                           gt_log: np.ndarray) -> np.ndarray:
     """|where each match puts the robot - the truth| (m) when it arrives; matches whose
     landmark is off the route are left out."""
-    located = _located(route, matches)
-    if not located or len(gt_log) < 2:
+    rows, true_s = _located(route, matches, gt_log)
+    if len(gt_log) < 2:
         return np.zeros(0)
-    t = np.array([r[0] for r in located])
-    s = np.array([r[2] for r in located])
-    return np.abs(s - true_arc_length(route, t, gt_log))
+    return np.abs(np.array([r[2] for r in rows], float) - true_s)
 
 
 LANDMARK_CSV_COLUMNS = ("arrival_s", "frame_stamp_s", "landmark_id", "segment", "offset_m",
@@ -83,9 +85,7 @@ def write_landmark_matches(path: Path, route: Route,
                            gt_log: np.ndarray) -> None:
     """One CSV row per landmark match on the route; ``true_s_m`` and ``error_m`` are
     evaluation only (the truth at arrival)."""
-    located = _located(route, matches)
-    true_s = (true_arc_length(route, np.array([r[0] for r in located]), gt_log)
-              if located and len(gt_log) >= 2 else [math.nan] * len(located))
+    located, true_s = _located(route, matches, gt_log)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(LANDMARK_CSV_COLUMNS)
