@@ -5,6 +5,7 @@ Subcommands:
 - ``schedule``: the static schedule of a scenario as a table;
 - ``timing``: data age, end-to-end chains and timeline charts from a trace;
 - ``train``: the training drive that builds the vision artifacts (§4.1);
+- ``evaluate``, ``sweep``: experiments on an executor (README "Experiments", §4);
 - ``deploy``, ``driver``, ``record``, ``replay``: hardware over LCM (README
   "Deploy on a robot").
 """
@@ -82,6 +83,8 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--route", default="ALL", help="LIBR, PROF, ATHL or ALL (default)")
     tr.add_argument("--force", action="store_true", help="retrain even if cached")
 
+    _add_experiment_parsers(sub)
+
     from beobot_drake.diagrams.brain import AddBrainToBuilder
     from beobot_drake.hardware.deploy_cli import add_subcommands
 
@@ -119,6 +122,50 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(summary, sort_keys=True))
     return 0
+
+
+def _add_experiment_parsers(sub) -> None:
+    """``evaluate`` (the §4 protocol) and ``sweep`` (a --set grid); README "Experiments"."""
+
+    def executor_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--out", required=True, help="output folder (runs cached in OUT/runs/)")
+        p.add_argument("--executor", default="local", choices=("local", "dask"),
+                       help="local process pool (default) or Dask distributed")
+        p.add_argument("--workers", type=int, help="worker processes (default: the cores)")
+        p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="submit to this Dask scheduler instead of a LocalCluster")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    ev = sub.add_parser("evaluate", help="run the paper's evaluation protocol (§4), write a report")
+    _add_scenario_args(ev)
+    ev.add_argument("--protocol", default="paper", help="paper (full routes) or quick (60 s)")
+    ev.add_argument("--seeds", type=int, default=3, help="seeds 1..N (default 3)")
+    ev.add_argument("--drivers", help="comma list of autonomous,manual (default both)")
+    executor_args(ev)
+    ev.set_defaults(handler=_experiment("evaluate"))
+
+    sw = sub.add_parser("sweep", help="run a grid of --set key=v1,v2,... values, write sweep.md")
+    _add_scenario_args(sw)
+    sw.add_argument("--seeds", type=int, default=3, help="seeds 1..N (default 3)")
+    sw.add_argument("--route", default="ATHL", help="LIBR, PROF or ATHL (default ATHL)")
+    sw.add_argument("--duration", type=float, required=True, help="sim seconds per run")
+    sw.add_argument("--driver", default="autonomous", choices=DRIVERS)
+    sw.add_argument("--crowd", default="low", choices=CROWDS)
+    executor_args(sw)
+    sw.set_defaults(handler=_experiment("sweep"))
+
+
+def _experiment(command: str):
+    def handler(args: argparse.Namespace) -> int:
+        from beobot_drake.apps.evaluate_app import evaluate_main
+        from beobot_drake.apps.sweep_app import sweep_main
+
+        try:
+            return (evaluate_main if command == "evaluate" else sweep_main)(args)
+        except (ScenarioError, ValueError) as err:
+            print(f"beobot {command}: error: {err}", file=sys.stderr)
+            return 2
+    return handler
 
 
 def _train(args: argparse.Namespace) -> int:
