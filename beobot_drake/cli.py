@@ -50,6 +50,16 @@ def _window(text: str) -> tuple[float, float]:
     return t0, t1
 
 
+def _exports(text: str) -> tuple[str, ...]:
+    """``tum,mcap``: validated export names."""
+    from beobot_drake.export_job import parse_exports
+
+    try:
+        return parse_exports(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="beobot", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -70,6 +80,13 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--frames", metavar="T0:T1", type=_window,
                      help="write dashboard and local-map PNGs (Figs. 11, 13, 16) of sim "
                           "seconds T0..T1 to OUT/frames/ (autonomous driver)")
+    sim.add_argument("--export", metavar="LIST", type=_exports, default=(),
+                     help="comma list of tum (OUT/trajectory_truth.tum, "
+                          "trajectory_estimate.tum) and mcap (OUT/rosbag/, a ROS 2 bag)")
+    sim.add_argument("--video", action="store_true",
+                     help="OUT/dashboard.mp4 of the Fig. 16 dashboard, 2 frames per sim "
+                          "second: of the --frames window if given, else of the whole run "
+                          "(autonomous driver; about 0.5 s of drawing per frame)")
 
     sch = sub.add_parser("schedule", help="print the static schedule")
     _add_scenario_args(sch)
@@ -115,7 +132,8 @@ def main(argv: list[str] | None = None) -> int:
 
         summary = simulate(scenario, SimulateOptions(
             out=args.out, meshcat=args.meshcat, record=args.record,
-            progress=not args.no_progress, frames=args.frames))
+            progress=not args.no_progress, frames=args.frames, exports=args.export,
+            video=args.video))
     except (ScenarioError, ValueError) as err:
         print(f"beobot: error: {err}", file=sys.stderr)
         return 2

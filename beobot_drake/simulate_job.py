@@ -26,6 +26,13 @@ from beobot_drake.analysis.trajectory_plot import plot_trajectory
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop, ClosedLoop
 from beobot_drake.diagrams.robot import set_start_pose
+from beobot_drake.export_job import (
+    dashboard_window,
+    export_files,
+    frames_dir,
+    needs_streams,
+    write_exports,
+)
 from beobot_drake.module_table import scenario_modules
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
@@ -45,6 +52,9 @@ class SimulateOptions:
     progress: bool = True
     # (t0, t1): write dashboard and local-map frames of that window to out/frames/.
     frames: tuple[float, float] | None = None
+    # export_job.EXPORTS to write after the run ("tum", "mcap"), and the dashboard video.
+    exports: tuple[str, ...] = ()
+    video: bool = False
 
 
 def _stop_time(scenario: Scenario, route_length: float) -> float:
@@ -240,14 +250,18 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     if needs_artifacts(scenario):
         artifacts = ensure_artifacts(scenario, world, progress=options.progress)
     with StagedOutput(options.out) as stage:
-        loop = BuildClosedLoop(scenario, world, meshcat=meshcat, artifacts=artifacts,
-                               frames=options.frames, frames_dir=stage.path / "frames")
+        loop = BuildClosedLoop(
+            scenario, world, meshcat=meshcat, artifacts=artifacts,
+            frames=dashboard_window(scenario, options.frames, options.video),
+            frames_dir=frames_dir(stage.path, options.frames),
+            record_streams=needs_streams(options.exports))
         setup = time.perf_counter() - setup_start
         if meshcat is not None and options.record:
             meshcat.StartRecording(set_visualizations_while_recording=options.meshcat)
         facts = run_loop(loop, scenario, options.progress)
         facts["setup_wall_s"] = setup
         summary = _summary(loop, scenario, facts)
+        summary |= write_exports(loop, stage.path, options.exports, options.video)
         write_outputs(loop, scenario, summary, stage.path)
         stage.commit()
     if meshcat is not None and options.record:
@@ -261,5 +275,7 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     frames = ", frames/" if options.frames is not None else ""
     print(f"{'outputs':>12}: {options.out}/ (trajectory.png, timeline_fig14_all.png, "
           f"trace.csv, schedule.csv, landmark_matches.csv, summary.json{frames})")
+    if "exports" in summary:
+        print(f"{'exports':>12}: {export_files(summary['exports'])}")
     return summary
 

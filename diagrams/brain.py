@@ -44,7 +44,7 @@ from beobot_drake.world.topological_map import Route
 SENSOR_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders")
 # Brain outputs besides motor_command, for logs, dashboards and tests.
 DIAGNOSTIC_PORTS = ("location", "road_estimate", "nav_goal", "local_map", "plan_mode",
-                    "road_lines", "segment_likelihood", "landmark_match")
+                    "road_lines", "segment_likelihood", "landmark_match", "odometry")
 
 
 @dataclass

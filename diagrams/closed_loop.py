@@ -23,6 +23,7 @@ from beobot_drake.module_table import manual_localizes, scenario_schedule
 from beobot_drake.schedule import ScheduleEntry
 from beobot_drake.systems.brain_log import BrainLog
 from beobot_drake.systems.manual_driver import ManualDriver
+from beobot_drake.systems.stream_recorder import StreamRecorder, StreamSpec
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.vision_artifacts import VisionArtifacts
 from beobot_drake.world.loaded_world import LoadedWorld
@@ -30,6 +31,9 @@ from beobot_drake.world.topological_map import Route
 
 # §4.1 samples the localization error at 30 Hz.
 BRAIN_LOG_PERIOD = 1.0 / 30.0
+# The streams a ROS 2 bag export records (analysis/export_mcap.py).
+RECORDED_STREAMS = ("camera_image", "laser_scan", "imu", "odometry", "location",
+                    "road_estimate", "motor_command")
 
 
 @dataclass
@@ -47,18 +51,21 @@ class ClosedLoop:
     brain_system: Diagram | None = None
     brain_log: BrainLog | None = None
     visuals: NavigationVisuals | None = None
+    streams: StreamRecorder | None = None
 
 
 def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
                     meshcat: Meshcat | None = None,
                     artifacts: VisionArtifacts | None = None,
                     frames: tuple[float, float] | None = None,
-                    frames_dir: Path | None = None) -> ClosedLoop:
+                    frames_dir: Path | None = None,
+                    record_streams: bool = False) -> ClosedLoop:
     """Validate the schedule, build the station and connect the driver or the brain.
 
     For the brain, ``frames`` = (t0, t1) records dashboard and local-map PNGs
     (Figs. 11, 13, 16) into ``frames_dir``, and ``meshcat`` also shows the
-    local map, paths and particles.
+    local map, paths and particles. ``record_streams`` adds a
+    ``StreamRecorder`` of the sensor and brain messages (for exports).
     """
     schedule = scenario_schedule(scenario)
     route = world.route(scenario.route)
@@ -90,12 +97,13 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
                 b.Connect(st.GetOutputPort(name), lz.GetInputPort(name))
             log = b.AddSystem(BrainLog(BRAIN_LOG_PERIOD))
             _connect_log(b, lz, log)
+        streams = _add_streams(b, schedule, (st, driver, lz)) if record_streams else None
         diagram = _build(b)
         ctx_of = driver.GetMyContextFromRoot
         return ClosedLoop(diagram, station, station.diagram, trace, route,
                           list(schedule.values()),
                           progress=lambda root: driver.progress(ctx_of(root)), driver=driver,
-                          brain_log=log)
+                          brain_log=log, streams=streams)
 
     brain = MakeBrain(scenario, route, schedule, artifacts=artifacts, trace=trace,
                       sensors=_sensors(st))
@@ -110,6 +118,7 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
         out_dir=frames_dir if frames is not None else None, window=frames, meshcat=meshcat,
         landmarks=artifacts.landmarks if artifacts is not None else None,
         mm_per_px=scenario.road.heading.mm_per_px)
+    streams = _add_streams(b, schedule, (st, br)) if record_streams else None
     diagram = _build(b)
     goal = brain.modules["goal_manager"]
 
@@ -120,7 +129,7 @@ def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
 
     return ClosedLoop(diagram, station, station.diagram, trace, route, list(schedule.values()),
                       progress=progress, brain=brain, brain_system=brain.diagram, brain_log=log,
-                      visuals=visuals)
+                      visuals=visuals, streams=streams)
 
 
 def _connect_log(b: DiagramBuilder, brain: Diagram, log: BrainLog) -> None:
@@ -128,6 +137,24 @@ def _connect_log(b: DiagramBuilder, brain: Diagram, log: BrainLog) -> None:
     for name in ("location", "nav_goal", "plan_mode", "landmark_match"):
         if brain.HasOutputPort(name):
             b.Connect(brain.GetOutputPort(name), log.GetInputPort(name))
+
+
+def _add_streams(b: DiagramBuilder, schedule: dict[str, ScheduleEntry],
+                 producers: tuple) -> StreamRecorder:
+    """A StreamRecorder of the ``RECORDED_STREAMS`` some module produces, each at its
+    module's rate (the camera's every ``CAMERA_EVERY``-th frame, kept as JPEG)."""
+    # Imported here: rosbags' type store costs a run that exports nothing.
+    from beobot_drake.analysis.export_mcap import CAMERA_EVERY
+    from beobot_drake.analysis.ros_messages import encode_jpeg
+
+    specs = [StreamSpec.after_release(e, every=CAMERA_EVERY, keep=encode_jpeg)
+             if e.output == "camera_image" else StreamSpec.after_release(e)
+             for e in schedule.values() if e.output in RECORDED_STREAMS]
+    recorder = b.AddSystem(StreamRecorder(specs))
+    for spec in specs:
+        source = next(p for p in producers if p is not None and p.HasOutputPort(spec.name))
+        b.Connect(source.GetOutputPort(spec.name), recorder.GetInputPort(spec.name))
+    return recorder
 
 
 def _sensors(station: Diagram) -> tuple[str, ...]:
