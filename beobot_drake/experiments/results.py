@@ -20,6 +20,22 @@ FAST_CONTACT_MPS = 0.2
 FRONT_COLUMNS = ("study", "route", "crowd", "driver", "seed", "key", "status", "error")
 
 
+# Summary fields that measure the machine, not the run (wall clock, CPU, memory):
+# they differ between executors and reruns; every other field must not.
+MACHINE_FIELD_MARKERS = ("wall", "rtf", "cpu_s", "rss")
+
+
+def is_machine_field(name: str) -> bool:
+    """True for a summary field of wall-clock time, CPU time or memory (``wall_time_s``,
+    ``rtf``, ``setup_wall_s``, ``cpu_s``, ``peak_rss_mb``, ...)."""
+    return any(m in name for m in MACHINE_FIELD_MARKERS)
+
+
+def run_facts(summary: dict) -> dict:
+    """``summary`` without its machine fields: what the same scenario and seed must repeat."""
+    return {k: v for k, v in summary.items() if not is_machine_field(k)}
+
+
 @dataclass(frozen=True)
 class RunResult:
     labels: dict
