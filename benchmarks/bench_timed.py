@@ -16,8 +16,8 @@ class _Null(TimedModule):
                          timing=Timing(period=0.001, latency=Latency(mean=latency)),
                          model_value=0.0, trace=trace)
 
-    def compute(self, t, inputs):
-        return t
+    def compute(self, t, inputs, memory, rng):
+        return t, memory
 
 
 def _per_event_us(latency: float, traced: bool, sim_seconds: float = 5.0) -> float:

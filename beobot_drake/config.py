@@ -45,13 +45,21 @@ class ScenarioError(ValueError):
 
 @dataclass
 class CameraConfig:
-    """Front camera, 320x240, 60 deg lens, 30 Hz (§3.2.1, §4)."""
+    """Front camera, 320x240, 60 deg lens, 30 Hz (§3.2.1, §4).
+
+    The latency is the camera's own: a frame exposed at the trigger reaches
+    the brain 30 ms later (exposure, readout and the USB/FireWire transfer of a
+    320x240 frame: about one frame period at 30 Hz, kept just under it so the
+    release precedes the next trigger). It is what lets the render run while
+    the simulator advances (``sim.executor: parallel``). ``latency.mean=0``
+    is an ideal camera, the behaviour before the latency was declared.
+    """
 
     enabled: bool = True
     width: int = 320
     height: int = 240
     fov_deg: float = 60.0
-    timing: Timing = field(default_factory=lambda: periodic(30.0))
+    timing: Timing = field(default_factory=lambda: periodic(30.0, latency=0.030))
 
 
 @dataclass
@@ -163,13 +171,28 @@ class WorldConfig:
     shadows: bool = False
 
 
+SIM_EXECUTORS = ("parallel", "inline")
+
+
 @dataclass
 class SimConfig:
+    """Integration and execution of the diagram (DESIGN.md "Parallel execution").
+
+    ``executor``: ``parallel`` runs the computes of modules whose declared
+    latency is at least ``parallel_min_latency`` on ``compute_threads`` worker
+    threads, and the camera render (when the camera has a latency) in a worker
+    process; ``inline`` runs everything on the simulator's thread. Both give
+    the same run.
+    """
+
     integrator: str = "runge_kutta3"
     max_step: float = 0.01
     accuracy: float = 1e-3
     collision_period: float = 0.05
     ground_truth_period: float = 1.0 / 30.0
+    executor: str = "parallel"
+    compute_threads: int = 6
+    parallel_min_latency: float = 0.004
 
 
 @dataclass
@@ -392,6 +415,12 @@ def validate(s: Scenario, source: str) -> None:
         raise bad("crowd_model.pool_size", s.crowd_model.pool_size, "must be >= 0")
     if s.sim.max_step <= 0:
         raise bad("sim.max_step", s.sim.max_step, "must be > 0")
+    if s.sim.executor not in SIM_EXECUTORS:
+        raise bad("sim.executor", s.sim.executor, f"must be one of {', '.join(SIM_EXECUTORS)}")
+    if s.sim.compute_threads < 1:
+        raise bad("sim.compute_threads", s.sim.compute_threads, "must be >= 1")
+    if not s.sim.parallel_min_latency >= 0:
+        raise bad("sim.parallel_min_latency", s.sim.parallel_min_latency, "must be >= 0 s")
     try:
         validate_road_config(s.road, f"{source}: road")
         validate_hardware(s.hardware, f"{source}: hardware")

@@ -7,17 +7,21 @@ schedule, the plots and ``summary.json`` (last) through a staged output
 directory.
 """
 
+import contextlib
 import csv
 import json
+import resource
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import Diagram, System
 from tqdm import tqdm
 
 from beobot_drake.analysis.brain_summary import brain_summary
+from beobot_drake.analysis.evaluation_samples import evaluation_extras
 from beobot_drake.analysis.localization_metrics import write_landmark_matches
 from beobot_drake.analysis.run_metrics import motion_metrics
 from beobot_drake.analysis.timeline_chart import draw_timelines
@@ -36,6 +40,8 @@ from beobot_drake.export_job import (
 from beobot_drake.module_table import scenario_modules
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
+from beobot_drake.systems.compute_pool import ComputePool
+from beobot_drake.systems.timed import attach_pool
 from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.world.loaded_world import load_world
 
@@ -82,9 +88,6 @@ def make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
     plant = loop.station.handles.body.GetParentPlant()
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
     set_start_pose(plant, ctx, *start_pose(loop, scenario))
-    visuals = getattr(loop, "visuals", None)  # the sim LCM driver has no brain visuals
-    if visuals is not None:
-        visuals.bind(sim.get_context())
     sim.Initialize()
     return sim
 
@@ -95,16 +98,52 @@ def _speed(loop: ClosedLoop, root_context) -> float:
     return gt.v
 
 
+def leaf_systems(system: System) -> list[System]:
+    """Every leaf system inside ``system`` (itself if it is a leaf)."""
+    if not isinstance(system, Diagram):
+        return [system]
+    return [leaf for child in system.GetSystems() for leaf in leaf_systems(child)]
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process so far, every thread (user + system)."""
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    return ru.ru_utime + ru.ru_stime
+
+
 def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
-    """Advance until finish/duration/timeout; returns timing facts of the run."""
+    """Advance until finish/duration/timeout; returns timing facts of the run.
+
+    With ``sim.executor: parallel`` the modules whose latency allows it compute
+    on a ``ComputePool`` (DESIGN.md "Parallel execution"); the pool and any
+    worker process end with the run, also on an error or Ctrl-C.
+    """
+    with contextlib.ExitStack() as stack:
+        stack.callback(loop.station.close)
+        pool = None
+        if scenario.sim.executor == "parallel":
+            pool = stack.enter_context(ComputePool(
+                scenario.sim.compute_threads, min_latency=scenario.sim.parallel_min_latency))
+        parallel = attach_pool(leaf_systems(loop.diagram), pool)
+        try:
+            facts = _advance(loop, scenario, progress)
+        finally:
+            attach_pool(leaf_systems(loop.diagram), None)
+        facts["executor"] = scenario.sim.executor
+        facts["parallel_modules"] = parallel
+        return facts
+
+
+def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
     sim = make_simulator(loop, scenario)
+    loop.station.wait_ready()  # the render worker's set-up is not the run's
     root = sim.get_context()
     stop = _stop_time(scenario, loop.route.length)
     bar = tqdm(total=round(loop.route.length, 1), unit="m", disable=not progress,
                desc=f"{scenario.route} {scenario.crowd} crowd", dynamic_ncols=True,
                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} m "
                           "[{elapsed}<{remaining}{postfix}]")
-    start = time.perf_counter()
+    start, cpu0, worker_cpu0 = time.perf_counter(), _cpu_s(), loop.station.worker_cpu_s()
     reason = "duration" if scenario.duration > 0 else "timeout"
     t = 0.0
     try:
@@ -124,8 +163,9 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
     finally:
         bar.close()
     wall = time.perf_counter() - start
+    cpu = _cpu_s() - cpu0 + loop.station.worker_cpu_s() - worker_cpu0
     return {"sim_time_s": t, "wall_time_s": wall, "rtf": t / max(wall, 1e-9),
-            "stop_reason": reason}
+            "cpu_s": cpu, "cpu_s_per_sim_s": cpu / max(t, 1e-9), "stop_reason": reason}
 
 
 def _write_schedule(loop: ClosedLoop, path: Path) -> None:
@@ -148,7 +188,18 @@ def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
     if loop.brain_log is not None:
         brain = brain_summary(loop.brain_log.rows, log, load_world(scenario.world.campus).topo,
                               loop.route, loop.brain_log.matches)
-    return _base_summary(loop, scenario, facts, m, clog) | brain
+    rows = loop.brain_log.rows if loop.brain_log is not None else []
+    extras = evaluation_extras(log, loop.route, _crowd_log(loop), rows)
+    return _base_summary(loop, scenario, facts, m, clog) | brain | extras
+
+
+def _crowd_log(loop: ClosedLoop):
+    """The crowd model's proximity side log (``world/crowd_proximity.py``), if there is one."""
+    try:
+        crowd = loop.station.diagram.GetSubsystemByName("crowd")
+    except RuntimeError:
+        return None
+    return getattr(getattr(crowd, "model", None), "proximity", None)
 
 
 def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) -> dict:
@@ -157,6 +208,10 @@ def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) ->
         "seed": scenario.random_seed, "lighting": loop.station.lighting,
         "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
         "rtf": facts["rtf"], "setup_wall_s": facts["setup_wall_s"],
+        "cpu_s": facts["cpu_s"], "cpu_s_per_sim_s": facts["cpu_s_per_sim_s"],
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "executor": facts["executor"], "parallel_modules": facts["parallel_modules"],
+        "waits": _waits(loop.trace),
         "distance_m": m.distance_m, "avg_speed_mps": m.avg_speed_mps,
         "max_speed_mps": m.max_speed_mps, "route_length_m": loop.route.length,
         "progress_m": m.progress_m,
@@ -173,6 +228,18 @@ def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) ->
         "camera_frames": len(loop.trace.released("camera")),
         "lrf_scans": len(loop.trace.released("lrf")),
     }
+
+
+def _waits(trace) -> dict[str, dict[str, float]]:
+    """Per module: how often and how long (wall s) the simulator waited for its computes."""
+    out: dict[str, dict[str, float]] = {}
+    for r in trace.rows:
+        if r.wait_s > 0.0:
+            w = out.setdefault(r.module, {"count": 0, "total_s": 0.0, "max_s": 0.0})
+            w["count"] += 1
+            w["total_s"] += r.wait_s
+            w["max_s"] = max(w["max_s"], r.wait_s)
+    return out
 
 
 def _collision_xy(loop: ClosedLoop, log: np.ndarray) -> np.ndarray:
@@ -214,7 +281,8 @@ def format_summary(s: dict) -> str:
         ("distance", f"{s['distance_m']:.1f} m"),
         ("time", f"{s['sim_time_s']:.1f} s sim, {s['wall_time_s']:.1f} s wall"),
         ("avg speed", f"{s['avg_speed_mps']:.3f} m/s (max {s['max_speed_mps']:.3f})"),
-        ("RTF", f"{s['rtf']:.2f}x real time"),
+        ("RTF", f"{s['rtf']:.2f}x real time, {s['cpu_s_per_sim_s']:.2f} CPU-s per sim-s "
+                f"({s['executor']})"),
         ("collisions", f"{s['collisions']} robot at fault, {s['collisions_not_at_fault']} "
                        "others walked into the robot"),
         ("lateral dev", f"median {s['lateral_dev_median_m']:.2f} m, "

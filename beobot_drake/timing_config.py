@@ -26,6 +26,12 @@ class Latency:
     min: float = 0.0
     scale: float = 1.0
 
+    def min_bound(self) -> float:
+        """The shortest latency this can give (a measured one: 0)."""
+        if self.kind == "fixed":
+            return self.mean
+        return self.min if self.kind == "normal" else 0.0
+
 
 @dataclass
 class Timing:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 CSV_COLUMNS = ("module", "subsystem", "output", "seq", "trigger_t", "release_t", "status",
-               "latency_s", "wall_s", "inputs", "sources")
+               "latency_s", "wall_s", "wait_s", "inputs", "sources")
 
 
 @dataclass
@@ -27,6 +27,8 @@ class TraceRow:
     status: str
     latency_s: float = 0.0
     wall_s: float = 0.0
+    # Wall seconds the simulator waited for this compute on a ComputePool worker.
+    wait_s: float = 0.0
     release_t: float | None = None
     inputs: dict[str, float] = field(default_factory=dict)
     sources: dict[str, float] = field(default_factory=dict)
@@ -51,6 +53,10 @@ class TimingTrace:
             row.status = "released"
             row.release_t = t
 
+    def discard(self, module: str, seq: int) -> None:
+        """A pending trigger whose compute published nothing (status ``none``)."""
+        self._open.pop((module, seq), None)
+
     def released(self, module: str) -> list[TraceRow]:
         return [r for r in self.rows if r.module == module and r.status == "released"]
 
@@ -62,5 +68,6 @@ class TimingTrace:
                 w.writerow((r.module, r.subsystem, r.output, r.seq, repr(float(r.trigger_t)),
                             "" if r.release_t is None else repr(float(r.release_t)), r.status,
                             repr(float(r.latency_s)), repr(float(r.wall_s)),
+                            repr(float(r.wait_s)),
                             json.dumps(r.inputs, separators=(",", ":")),
                             json.dumps(r.sources, separators=(",", ":"))))

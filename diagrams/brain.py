@@ -44,7 +44,8 @@ from beobot_drake.world.topological_map import Route
 SENSOR_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders")
 # Brain outputs besides motor_command, for logs, dashboards and tests.
 DIAGNOSTIC_PORTS = ("location", "road_estimate", "nav_goal", "local_map", "plan_mode",
-                    "road_lines", "segment_likelihood", "landmark_match", "odometry")
+                    "plan_debug", "particles", "road_lines", "segment_likelihood",
+                    "landmark_match", "odometry")
 
 
 @dataclass
@@ -79,7 +80,7 @@ def MakeLocalizer(scenario: Scenario, route: Route, schedule: dict[str, Schedule
 
 def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str]) -> Brain:
     """Connect ``mods`` by port name; export the ``inputs`` they read and the outputs
-    (``motor_command`` and ``plan_mode`` when the path planner is among them)."""
+    (``motor_command``, and the ``DIAGNOSTIC_PORTS`` some module has)."""
     b = DiagramBuilder()
     for m in mods.values():
         b.AddSystem(m)
@@ -101,10 +102,12 @@ def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str]) -> Brain:
     if planner is not None:
         b.ExportOutput(planner.GetOutputPort("motor_command"), "motor_command")
     for port in DIAGNOSTIC_PORTS:
-        if port in producers:
-            b.ExportOutput(producers[port].GetOutputPort(port), port)
-        elif port == "plan_mode" and planner is not None:
-            b.ExportOutput(planner.GetOutputPort("plan_mode"), port)
+        # A module's main output, else a memory view another module declares
+        # (the planner's plan_mode and plan_debug, MCL's particles).
+        owner = producers.get(port) or next(
+            (m for m in mods.values() if m.HasOutputPort(port)), None)
+        if owner is not None:
+            b.ExportOutput(owner.GetOutputPort(port), port)
     diagram = b.Build()
     diagram.set_name(name)
     return Brain(diagram, mods, tuple(sorted(exported)), "ground_truth" in exported)

@@ -39,6 +39,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
+from beobot_drake.diagrams.render_process import RenderProcess
 from beobot_drake.diagrams.robot import AddBeobot, BeobotHandles, camera_mount
 from beobot_drake.systems.camera import AddCamera, CameraSampler
 from beobot_drake.systems.collision_monitor import CollisionMonitor
@@ -66,6 +67,28 @@ class SimStation:
     collision_log: CollisionLog
     ground_truth_log: GroundTruthLog
     lighting: str
+    # Worker processes of the station (the camera render); ``close`` ends them.
+    workers: tuple[RenderProcess, ...] = ()
+
+    def close(self) -> None:
+        for worker in self.workers:
+            worker.close()
+
+    def wait_ready(self) -> None:
+        """Block until every worker process is ready to serve."""
+        for worker in self.workers:
+            worker.wait_ready()
+
+    def worker_cpu_s(self) -> float:
+        """CPU seconds the worker processes have used so far."""
+        return sum(w.cpu_s() for w in self.workers)
+
+
+def renders_in_worker(scenario: Scenario) -> bool:
+    """The camera renders in a worker process: parallel executor and a latency to hide it in."""
+    lat = scenario.station.camera.timing.latency
+    return (scenario.sim.executor == "parallel" and lat.kind != "measured"
+            and lat.min_bound() >= scenario.sim.parallel_min_latency)
 
 
 def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace | None,
@@ -102,7 +125,17 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
                                             handles=handles, log=log,
                                             period=scenario.sim.collision_period)
 
-    if st.camera.enabled:
+    workers: list[RenderProcess] = []
+    if st.camera.enabled and renders_in_worker(scenario):
+        # The frame is drawn from a snapshot in a worker process, within the latency.
+        workers.append(RenderProcess(scenario))
+        size = crowd.GetOutputPort("crowd_state").size()
+        sampler = b.AddSystem(CameraSampler(config=st.camera, trace=trace, seed=seed,
+                                            renderer=workers[0], crowd_state_size=size))
+        b.Connect(state, sampler.GetInputPort("robot_state"))
+        b.Connect(crowd.GetOutputPort("crowd_state"), sampler.GetInputPort("crowd_state"))
+        b.ExportOutput(sampler.GetOutputPort("camera_image"), "camera_image")
+    elif st.camera.enabled:
         camera_frame = plant.GetBodyFrameIdOrThrow(handles.body.index())
         rgbd = AddCamera(b, scene_graph, camera_frame, camera_mount(handles), st.camera,
                          RENDERER)
@@ -145,4 +178,4 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
 
     diagram = b.Build()
     diagram.set_name("sim_station")
-    return SimStation(diagram, handles, log, gt_log, lighting)
+    return SimStation(diagram, handles, log, gt_log, lighting, tuple(workers))

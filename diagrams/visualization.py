@@ -8,9 +8,8 @@ Meshcat). Their inputs are connected by port name to the brain's exported
 outputs (``location``, ``road_estimate``, ``local_map``, and, where the brain
 exports them, ``road_lines``, ``segment_likelihood``, ``landmark_match``)
 and to the sim station's ``camera_image`` and ``ground_truth``; ports with
-no producer stay unconnected. The planner and MCL are read from their
-contexts: call ``NavigationVisuals.bind(simulator.get_context())`` once the
-Simulator exists.
+no producer stay unconnected. The planner's ``plan_debug`` and MCL's
+``particles`` come the same way, from the brain's exported memory outputs.
 """
 
 from __future__ import annotations
@@ -19,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pydrake.geometry import Meshcat
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from beobot_drake.diagrams.brain import Brain
 from beobot_drake.perception.landmark_database import LandmarkDatabase
@@ -36,12 +35,6 @@ MESHCAT_PERIOD_S = 0.25  # 4 Hz
 class NavigationVisuals:
     recorder: DashboardRecorder | None
     meshcat_nav: MeshcatNav | None
-
-    def bind(self, root_context: Context) -> None:
-        """Let the visuals read the planner's and MCL's state from the simulator's context."""
-        for system in (self.recorder, self.meshcat_nav):
-            if system is not None:
-                system.bind(root_context)
 
 
 def AddNavigationVisuals(builder: DiagramBuilder, brain: Brain, station: Diagram, *,
@@ -62,18 +55,15 @@ def AddNavigationVisuals(builder: DiagramBuilder, brain: Brain, station: Diagram
     if (out_dir is None) != (window is None):
         raise ValueError("AddNavigationVisuals: out_dir and window go together, got "
                          f"out_dir={out_dir!r}, window={window!r}")
-    planner = brain.modules.get("path_planner")
-    mcl = brain.modules.get("mcl")
     producers = (brain.diagram, station)
     recorder = nav = None
     if out_dir is not None:
         recorder = builder.AddSystem(DashboardRecorder(
             out_dir=out_dir, window=window, topo=topo, route=route, period=dashboard_period,
-            planner=planner, mcl=mcl, landmarks=landmarks, mm_per_px=mm_per_px))
+            landmarks=landmarks, mm_per_px=mm_per_px))
         _connect_by_name(builder, producers, recorder)
     if meshcat is not None:
-        nav = builder.AddSystem(MeshcatNav(meshcat=meshcat, route=route, period=meshcat_period,
-                                           planner=planner, mcl=mcl))
+        nav = builder.AddSystem(MeshcatNav(meshcat=meshcat, route=route, period=meshcat_period))
         _connect_by_name(builder, producers, nav)
     return NavigationVisuals(recorder, nav)
 

@@ -8,7 +8,7 @@ camera's 30 Hz trigger.
 
     name: CameraSampler
     input_ports:
-    - color_image
+    - color_image (or robot_state and crowd_state, with a renderer)
     output_ports:
     - camera_image
 
@@ -21,8 +21,10 @@ before the first frame is released.
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import cv2
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     ClippingRange,
@@ -74,22 +76,49 @@ def AddCamera(builder: DiagramBuilder, scene_graph: SceneGraph, parent_frame_id:
     return sensor
 
 
+class SnapshotRenderer(Protocol):
+    """Draws the station camera's frame for a robot pose and a crowd state (RGB uint8)."""
+
+    def render_snapshot(self, x: float, y: float, yaw: float,
+                        crowd_state: np.ndarray | None) -> np.ndarray: ...
+
+
 class CameraSampler(TimedModule):
-    """Samples the rendered color image into an ``Image`` message at 30 Hz."""
+    """Samples the rendered color image into an ``Image`` message at 30 Hz.
+
+    Without a ``renderer`` it reads ``color_image`` (the station's RgbdSensor,
+    which renders when read) at the trigger. With one, it reads the scene
+    snapshot instead, ``robot_state`` and ``crowd_state``, and its compute
+    has the renderer draw it: the same frame, but the compute (and so the
+    render) may run while the simulator advances, within the camera's
+    declared latency (``diagrams/render_process.py``).
+    """
 
     def __init__(self, *, config: CameraConfig, trace: TimingTrace | None = None,
-                 seed: int = 0) -> None:
+                 seed: int = 0, renderer: SnapshotRenderer | None = None,
+                 crowd_state_size: int = 0) -> None:
         super().__init__(name="camera", timing=config.timing, subsystem="station",
                          output_name="camera_image", model_value=None, stamped_output=False,
                          trace=trace, seed=seed)
         self._shape = (config.height, config.width)
-        self.DeclareTimedAbstractInput(
-            "color_image", AbstractValue.Make(ImageRgba8U(config.width, config.height)))
+        self._renderer = renderer
+        if renderer is None:
+            self.DeclareTimedAbstractInput(
+                "color_image", AbstractValue.Make(ImageRgba8U(config.width, config.height)))
+        else:
+            self.DeclareTimedVectorInput("robot_state", 6)
+            if crowd_state_size:
+                self.DeclareTimedVectorInput("crowd_state", crowd_state_size)
 
-    def compute(self, t: float, inputs: dict[str, object]) -> Image:
+    def compute(self, t: float, inputs: dict[str, object], memory: None,
+                rng: None) -> tuple[Image, None]:
+        if self._renderer is not None:
+            q = inputs["robot_state"]
+            rgb = self._renderer.render_snapshot(q[0], q[1], q[2], inputs.get("crowd_state"))
+            return Image(stamp=t, rgb=rgb), None
         data = inputs["color_image"].data
         if data.shape[:2] != self._shape:
             raise ValueError(f"CameraSampler: color_image is {data.shape[:2]}, "
                              f"expected {self._shape} (station.camera.height/width)")
         # cv2 drops the alpha channel ~30x faster than a numpy strided copy.
-        return Image(stamp=t, rgb=cv2.cvtColor(data, cv2.COLOR_RGBA2RGB))
+        return Image(stamp=t, rgb=cv2.cvtColor(data, cv2.COLOR_RGBA2RGB)), None

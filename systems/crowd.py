@@ -8,11 +8,14 @@
     output_ports:
     - geometry_pose
     - crowd
+    - crowd_state
 
 ``robot_state`` is the planar pose and world-frame velocity ``[x, y, yaw, vx,
 vy, wz]``. ``geometry_pose`` (a ``FramePoseVector``) goes to
 ``scene_graph.get_source_pose_port(source.source_id)``; ``crowd`` is the
-``CrowdSnapshot`` the LRF ray cast and the collision attribution read. A
+``CrowdSnapshot`` the LRF ray cast and the collision attribution read;
+``crowd_state`` is the model's flat state vector, what a camera render needs
+to redraw the crowd elsewhere (``set_state``). A
 periodic discrete update at ``CrowdConfig.update_period`` (30 Hz) steps
 ``CrowdModel``; an initialization event fills the pool around the robot's
 start. The model's flat state vector is the system's discrete state, and both
@@ -236,7 +239,7 @@ class CrowdSource(LeafSystem):
 
         self._robot = self.DeclareVectorInputPort("robot_state", 6)
         initial = model.initial_state(np.random.default_rng(seed))
-        self.DeclareDiscreteState(initial)
+        self._xd = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._populate)
         ticket = {self.xd_ticket()}
@@ -244,6 +247,11 @@ class CrowdSource(LeafSystem):
                                        self._calc_poses, prerequisites_of_calc=ticket)
         self.DeclareAbstractOutputPort("crowd", lambda: Value[object](CrowdSnapshot.empty()),
                                        self._calc_crowd, prerequisites_of_calc=ticket)
+        self.DeclareStateOutputPort("crowd_state", self._xd)
+
+    def set_state(self, context, state: np.ndarray) -> None:
+        """Put the crowd in ``state`` (a ``crowd_state`` value), e.g. to render a snapshot."""
+        context.get_mutable_discrete_state_vector().SetFromVector(state)
 
     @property
     def model(self) -> CrowdModel:

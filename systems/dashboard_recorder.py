@@ -12,18 +12,18 @@
     - segment_likelihood
     - landmark_match
     - ground_truth
+    - plan_debug
+    - particles
     output_ports: []
 
 Every ``period`` seconds of sim time inside ``window`` = [t0, t1] it reads
 the latest value of each input (any input may be unconnected or still
-empty), the path planner's last ``PlanDebug`` and the MCL particles from
-their contexts, builds an ``analysis.dashboard.DashboardSnapshot`` and
+empty; ``plan_debug`` is the path planner's last ``PlanDebug`` and
+``particles`` the MCL particle set), builds an
+``analysis.dashboard.DashboardSnapshot`` and
 writes ``dashboard_<t>.png`` (Fig. 16) and ``local_map_<t>.png`` (Fig. 13,
 ``navigation.map_figure.draw_local_map``) into ``out_dir``. It has no
-outputs, so it never feeds back into the loop. A LeafSystem cannot reach
-another system's context from its own, so ``bind(root_context)`` must be
-called with the simulator's root context before the first frame when a
-planner or an MCL system is given.
+outputs, so it never feeds back into the loop.
 """
 
 from __future__ import annotations
@@ -51,42 +51,21 @@ from beobot_drake.perception.feature_maps import small_image
 from beobot_drake.perception.features_config import FeaturesConfig
 from beobot_drake.perception.landmark_database import LandmarkDatabase
 from beobot_drake.perception.road.road_config import HeadingConfig
-from beobot_drake.systems.mcl import MonteCarloLocalizer
-from beobot_drake.systems.path_planner import PathPlanner
 from beobot_drake.systems.port_values import read_input
 from beobot_drake.world.topological_map import Route, TopologicalMap
 
 INPUTS = ("camera_image", "road_lines", "road_estimate", "local_map", "location",
-          "segment_likelihood", "landmark_match", "ground_truth")
+          "segment_likelihood", "landmark_match", "ground_truth", "plan_debug", "particles")
 DASHBOARD_DPI = 90
 LOCAL_MAP_DPI = 100
 LOCAL_MAP_TICKS_M = (2.0, 0.5)  # metre tick step of Fig. 13's whole map and its zoom
-
-
-class RootBinding:
-    """Reads other systems' state from the simulator's root context, once ``bind`` is called."""
-
-    def __init__(self, owner: str) -> None:
-        self._owner = owner
-        self._root: Context | None = None
-
-    def bind(self, root_context: Context) -> None:
-        """Remember the simulator's root context (call after creating the Simulator)."""
-        self._root = root_context
-
-    def context_of(self, system: LeafSystem) -> Context:
-        if self._root is None:
-            raise RuntimeError(f"{self._owner}: bind(simulator.get_context()) was not called; "
-                               f"it is needed to read {system.get_name()}'s state")
-        return system.GetMyContextFromRoot(self._root)
 
 
 class DashboardRecorder(LeafSystem):
     """Writes dashboard and local-map PNGs at ``period`` inside ``window`` (see module doc)."""
 
     def __init__(self, *, out_dir: str | Path, window: tuple[float, float], topo: TopologicalMap,
-                 route: Route, period: float = 0.5, planner: PathPlanner | None = None,
-                 mcl: MonteCarloLocalizer | None = None,
+                 route: Route, period: float = 0.5,
                  landmarks: LandmarkDatabase | None = None,
                  features: FeaturesConfig | None = None,
                  mm_per_px: float = HeadingConfig.mm_per_px,
@@ -102,18 +81,13 @@ class DashboardRecorder(LeafSystem):
         self._t1 = float(t1)
         self._route = route
         self._view = TopoView.of(topo, route)
-        self._planner, self._mcl, self._landmarks = planner, mcl, landmarks
+        self._landmarks = landmarks
         self._features = features or FeaturesConfig()
         self._mm_per_px, self._half = mm_per_px, robot_half_side
-        self._root = RootBinding("DashboardRecorder")
         self._ports = {name: self.DeclareAbstractInputPort(name, Value[object](None))
                        for name in INPUTS}
         self.written: list[Path] = []
         self.DeclarePeriodicPublishEvent(period, float(t0), self._publish)
-
-    def bind(self, root_context: Context) -> None:
-        """Give the simulator's root context, to read the planner's and MCL's state."""
-        self._root.bind(root_context)
 
     def _publish(self, context: Context) -> EventStatus:
         t = context.get_time()
@@ -141,12 +115,8 @@ class DashboardRecorder(LeafSystem):
         t = context.get_time()
         v = {name: read_input(port, context) for name, port in self._ports.items()}
         image: Image | None = v["camera_image"]
-        plan = None
-        if self._planner is not None:
-            plan = self._planner.debug(self._root.context_of(self._planner))
+        plan, particles = v["plan_debug"], v["particles"]
         xy, w, mass = np.zeros((0, 2)), np.zeros(0), ()
-        particles = None if self._mcl is None else self._mcl.particles(
-            self._root.context_of(self._mcl))
         if particles is not None:
             xy = self._route.point_at(particles.s)[0]
             w = np.asarray(particles.w)

@@ -33,8 +33,9 @@ class FeatureExtractor(TimedModule):
         self._config = config
         self.DeclareTimedAbstractInput("camera_image")
 
-    def compute(self, t: float, inputs: dict) -> VisualFeatures | None:
+    def compute(self, t: float, inputs: dict, memory: None,
+                rng: None) -> tuple[VisualFeatures | None, None]:
         image: Image | None = inputs["camera_image"]
         if image is None:
-            return None
-        return compute_visual_features(image.rgb, image.stamp, self._config)
+            return None, None
+        return compute_visual_features(image.rgb, image.stamp, self._config), None

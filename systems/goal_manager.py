@@ -40,13 +40,14 @@ class GoalManagerSystem(TimedModule):
     def initial_memory(self) -> GoalState:
         return GoalState()
 
-    def compute(self, t: float, inputs: dict) -> NavGoal | None:
+    def compute(self, t: float, inputs: dict, memory: GoalState,
+                rng: None) -> tuple[NavGoal | None, GoalState]:
         imu = inputs["imu"]
-        self.memory, goal = self._manager.step(
-            self.memory, t, location=inputs["location"], road=inputs["road_estimate"],
+        memory, goal = self._manager.step(
+            memory, t, location=inputs["location"], road=inputs["road_estimate"],
             odometry=inputs["odometry"], imu_heading=None if imu is None else imu.heading)
-        return goal
+        return goal, memory
 
     def state(self, context) -> GoalState:
         """The goal manager's memory in ``context`` (turns done, stopped)."""
-        return context.get_abstract_state(self._mem).get_value()
+        return self.memory_in(context)

@@ -59,17 +59,19 @@ class GridMap(TimedModule):
     def initial_memory(self) -> GridMemory:
         return GridMemory(occupancy=self._mapper.occupancy.copy())
 
-    def compute(self, t: float, inputs: dict) -> LocalMap | None:
+    def compute(self, t: float, inputs: dict, memory: GridMemory,
+                rng: None) -> tuple[LocalMap | None, GridMemory]:
         scan, odom, goal = inputs["laser_scan"], inputs["odometry"], inputs["nav_goal"]
-        mem, m, cfg = self.memory, self._mapper, self._mapper.config
+        # The mapper is a workspace reset from the memory on every call; a module
+        # has one compute in flight at a time, so one workspace serves all.
+        mem, m, cfg = memory, self._mapper, self._mapper.config
         if scan is None:
-            return None
+            return None, mem
         try:
             beams = validate_scan(scan, expected_beams=cfg.expected_beams,
                                   max_range=cfg.max_valid_range)
         except ScanError:
-            self.memory = replace(mem, refused_scans=mem.refused_scans + 1)
-            return None
+            return None, replace(mem, refused_scans=mem.refused_scans + 1)
         if odom is not None and not all(map(math.isfinite, (odom.x, odom.y, odom.heading))):
             odom = None                                      # unusable: no shift
         heading = goal.map_heading if goal is not None else math.nan
@@ -84,12 +86,13 @@ class GridMap(TimedModule):
         mount = (cfg.lrf_mount_x, 0.0)
         obstacles = m.update(beams.points + mount,
                              beams.clear_dirs if cfg.clear_no_return else (), mount, psi)
-        self.memory = GridMemory(m.occupancy, m.offset, heading, odom or mem.last_odometry,
-                                 mem.dropped_beams + beams.dropped, mem.refused_scans)
-        return m.snapshot(scan.stamp, heading if math.isfinite(heading) else 0.0, psi, obstacles)
+        mem = GridMemory(m.occupancy, m.offset, heading, odom or mem.last_odometry,
+                         mem.dropped_beams + beams.dropped, mem.refused_scans)
+        return (m.snapshot(scan.stamp, heading if math.isfinite(heading) else 0.0, psi,
+                           obstacles), mem)
 
     def scan_stats(self, context) -> tuple[int, int]:
         """(dropped beams, refused scans) so far, from this system's context."""
-        mem = context.get_abstract_state(self._mem).get_value()
+        mem = self.memory_in(context)
         return mem.dropped_beams, mem.refused_scans
 

@@ -37,10 +37,13 @@ class ImuSensor(TimedModule):
         self._model = ImuModel(config)
         self.DeclareTimedVectorInput("robot_state", 6)
 
-    def compute(self, t: float, inputs: dict[str, object]) -> ImuReading:
+    USES_RNG = True
+
+    def compute(self, t: float, inputs: dict[str, object], memory: tuple | None,
+                rng: np.random.Generator) -> tuple[ImuReading, tuple]:
         state = inputs["robot_state"]
         yaw, v, wz = float(state[2]), state[3:5], float(state[5])
-        prev = self.memory
+        prev = memory
         accel = np.zeros(2) if prev is None else body_accel(prev[1:], v, yaw, t - prev[0])
-        self.memory = (t, float(v[0]), float(v[1]))
-        return self._model.measure(t, yaw, wz, accel, self.rng)
+        return (self._model.measure(t, yaw, wz, accel, rng),
+                (t, float(v[0]), float(v[1])))

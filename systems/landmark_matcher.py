@@ -70,22 +70,22 @@ class LandmarkMatcher(TimedModule):
         """Time until which a search that found nothing keeps the matcher busy."""
         return -math.inf
 
-    def compute(self, t: float, inputs: dict) -> LandmarkMatch | None:
+    def compute(self, t: float, inputs: dict, memory: float,
+                rng: None) -> tuple[LandmarkMatch | None, float]:
         features: VisualFeatures | None = inputs["visual_features"]
-        if features is None or t < self.memory:
-            return None
+        if features is None or t < memory:
+            return None, memory
         location: LocationEstimate | None = inputs["location"]
         segments: SegmentLikelihood | None = inputs["segment_likelihood"]
         found = match_landmark(features, self._db, self._config, location=location,
                                segment_likelihood=segments)
         latency = self.timing.latency.mean
         if found is None:
-            self.memory = t + self._config.miss_hold_s
-            return None
+            return None, t + self._config.miss_hold_s
         odometry: Odometry | None = inputs["odometry"]
         driven = 0.0 if odometry is None else odometry.v * (t - features.stamp + latency)
         db, lm = self._db, found.landmark
         return LandmarkMatch(stamp=features.stamp, landmark_id=int(db.ids[lm]),
                              segment_id=str(db.segment_ids[lm]), x=float(db.xy[lm, 0]),
                              y=float(db.xy[lm, 1]), offset_m=found.view_offset_m + driven,
-                             score=found.score)
+                             score=found.score), memory

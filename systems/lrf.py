@@ -52,7 +52,10 @@ class LaserScanner(TimedModule):
         self.DeclareTimedVectorInput("robot_state", 6)
         self.DeclareTimedAbstractInput("crowd", CrowdSnapshot.empty())
 
-    def compute(self, t: float, inputs: dict[str, object]) -> LaserScan:
+    USES_RNG = True
+
+    def compute(self, t: float, inputs: dict[str, object], memory: None,
+                rng: np.random.Generator) -> tuple[LaserScan, None]:
         x, y, yaw = inputs["robot_state"][:3]
         mount_x, mount_z = self._mount
         origin = np.array([x + mount_x * np.cos(yaw), y + mount_x * np.sin(yaw)])
@@ -62,7 +65,7 @@ class LaserScanner(TimedModule):
         if crowd is not None:
             boxes = np.vstack([np.reshape(boxes, (-1, 5)), crowd.vehicles])
             circles = np.vstack([np.reshape(circles, (-1, 3)), crowd.people])
-        ranges = self._model.scan(origin, yaw, boxes, circles, self.rng)
+        ranges = self._model.scan(origin, yaw, boxes, circles, rng)
         return LaserScan(stamp=t, angle_min=self._model.angle_min,
                          angle_increment=self._model.angle_increment, ranges=ranges,
-                         range_min=cfg.range_min, range_max=cfg.range_max)
+                         range_min=cfg.range_min, range_max=cfg.range_max), None

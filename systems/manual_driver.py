@@ -41,10 +41,11 @@ class ManualDriver(TimedModule):
         """(arc length along the route, finished)."""
         return (0.0, False)
 
-    def compute(self, t: float, inputs: dict) -> MotorCommand:
+    def compute(self, t: float, inputs: dict, memory: tuple[float, bool],
+                rng: None) -> tuple[MotorCommand, tuple[float, bool]]:
         gt = inputs["ground_truth"]
-        if self.memory[1]:
-            return MotorCommand(gt.stamp, 0.0, 0.0)
+        if memory[1]:
+            return MotorCommand(gt.stamp, 0.0, 0.0), memory
         scan = inputs["laser_scan"]
         points = None
         if scan is not None:
@@ -53,9 +54,8 @@ class ManualDriver(TimedModule):
             r = scan.ranges[ok]
             points = np.c_[self._lrf_x + r * np.cos(ang), r * np.sin(ang)]
         d = self._follower.decide(gt.x, gt.y, gt.yaw, points)
-        self.memory = (d.s, d.finished)
-        return MotorCommand(gt.stamp, d.v, d.omega)
+        return MotorCommand(gt.stamp, d.v, d.omega), (d.s, d.finished)
 
     def progress(self, context) -> tuple[float, bool]:
         """(route arc length reached, finished) from this system's context."""
-        return context.get_abstract_state(self._mem).get_value()
+        return self.memory_in(context)

@@ -9,6 +9,7 @@
     - landmark_match
     output_ports:
     - location
+    - particles
 
 Fig. 5: the localization module "processes observations from the components
 as soon as they are available"; here it reads the latest value of each input
@@ -19,11 +20,15 @@ landmark match Eq. 4 (its location already carried forward by the matcher's
 odometry offset). It publishes the estimate of every trigger; the algorithm
 is ``beobot_drake.localization.mcl``. Any input may be missing. The
 particles are created at the first trigger (``init_mode``) with the module's
-seeded generator, which also draws all particle noise.
+seeded generator, which also draws all particle noise. ``particles`` shows the
+particle set of the last trigger (None before the first), for the dashboard
+and Meshcat.
 """
 
 import math
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from beobot_drake.config import Timing
 from beobot_drake.localization.localization_config import MclConfig
@@ -63,9 +68,13 @@ class MonteCarloLocalizer(TimedModule):
                          release_event=False)  # read only by discrete modules
         for name in ("odometry", "segment_likelihood", "landmark_match"):
             self.DeclareTimedAbstractInput(name)
+        self.DeclareMemoryOutputPort("particles", _particles)
 
-    def compute(self, t: float, inputs: dict) -> LocationEstimate:
-        mem = self.memory or MclMemory(self._mcl.initial(self.rng, self._start_s))
+    USES_RNG = True
+
+    def compute(self, t: float, inputs: dict, memory: MclMemory | None,
+                rng: np.random.Generator) -> tuple[LocationEstimate, MclMemory]:
+        mem = memory or MclMemory(self._mcl.initial(rng, self._start_s))
         odo = _new(inputs["odometry"], mem.odo_stamp)
         seg = _new(inputs["segment_likelihood"], mem.segment_stamp)
         lm = _new(inputs["landmark_match"], mem.landmark_stamp)
@@ -81,12 +90,14 @@ class MonteCarloLocalizer(TimedModule):
             mem = replace(mem, landmark_stamp=lm.stamp)
         newest = max(mem.odo_stamp, mem.segment_stamp, mem.landmark_stamp)
         est, particles = self._mcl.update(
-            mem.particles, self.rng, newest if math.isfinite(newest) else t,
+            mem.particles, rng, newest if math.isfinite(newest) else t,
             delta_d=delta_d, heading=heading, segments=seg, landmark=lm)
-        self.memory = replace(mem, particles=particles)
-        return est
+        return est, replace(mem, particles=particles)
 
     def particles(self, context) -> Particles | None:
         """The particle set in ``context`` (None before the first trigger)."""
-        mem = context.get_abstract_state(self._mem).get_value()
-        return None if mem is None else mem.particles
+        return _particles(self.memory_in(context))
+
+
+def _particles(memory: MclMemory | None) -> Particles | None:
+    return None if memory is None else memory.particles

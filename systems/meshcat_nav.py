@@ -7,6 +7,8 @@
     - local_map
     - location
     - ground_truth
+    - plan_debug
+    - particles
     output_ports: []
 
 Every ``period`` seconds of sim time (4 Hz by default) it publishes, under
@@ -23,8 +25,8 @@ Every ``period`` seconds of sim time (4 Hz by default) it publishes, under
 The local frame is placed at the ground-truth position when that input is
 connected (so the map can be compared with the rendered scene), else at the
 location estimate. The map's heading is the brain's own ``frame_heading``,
-so a compass error shows as a rotated map. Like ``DashboardRecorder``, it
-reads the planner and MCL from their contexts after ``bind(root_context)``.
+so a compass error shows as a rotated map. ``plan_debug`` and ``particles``
+are the planner's and MCL's memory outputs.
 Meshcat recordings animate transforms only (given the sim time here): a
 replay shows the local frame and the estimate move, but the lines and
 clouds of the last frame.
@@ -42,9 +44,6 @@ from pydrake.systems.framework import Context, EventStatus, LeafSystem
 from beobot_drake.navigation.local_map import LocalMap
 from beobot_drake.navigation.map_figure import d_image
 from beobot_drake.navigation.path_planner import PlanDebug
-from beobot_drake.systems.dashboard_recorder import RootBinding
-from beobot_drake.systems.mcl import MonteCarloLocalizer
-from beobot_drake.systems.path_planner import PathPlanner
 from beobot_drake.systems.port_values import read_input
 from beobot_drake.world.topological_map import Route
 
@@ -71,40 +70,30 @@ class MeshcatNav(LeafSystem):
     """Publishes the local map, the planner's paths and the MCL particles (see module doc)."""
 
     def __init__(self, *, meshcat: Meshcat, route: Route, period: float = 0.25,
-                 planner: PathPlanner | None = None, mcl: MonteCarloLocalizer | None = None,
                  prefix: str = "nav") -> None:
         super().__init__()
         if not period > 0.0:
             raise ValueError(f"MeshcatNav: period must be > 0 s, got {period!r}")
         self.set_name("meshcat_nav")
         self._meshcat, self._route = meshcat, route
-        self._planner, self._mcl = planner, mcl
         self.prefix = "/" + prefix.strip("/")
-        self._root = RootBinding("MeshcatNav")
         self._ports = {name: self.DeclareAbstractInputPort(name, Value[object](None))
-                       for name in ("local_map", "location", "ground_truth")}
+                       for name in ("local_map", "location", "ground_truth", "plan_debug",
+                                    "particles")}
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
-
-    def bind(self, root_context: Context) -> None:
-        """Give the simulator's root context, to read the planner's and MCL's state."""
-        self._root.bind(root_context)
 
     def _publish(self, context: Context) -> EventStatus:
         v = {name: read_input(port, context) for name, port in self._ports.items()}
         location, truth, local_map = v["location"], v["ground_truth"], v["local_map"]
         anchor = truth if truth is not None else location
         if local_map is not None and anchor is not None:
-            plan = None
-            if self._planner is not None:
-                plan = self._planner.debug(self._root.context_of(self._planner))
-            self._local(local_map, plan, anchor.x, anchor.y, context.get_time())
-        if self._mcl is not None:
-            particles = self._mcl.particles(self._root.context_of(self._mcl))
-            if particles is not None:
-                xy = self._route.point_at(particles.s)[0]
-                xyz = np.vstack([xy.T, np.full(len(xy), PARTICLE_Z)])
-                self._meshcat.SetObject(f"{self.prefix}/particles", _cloud(xyz), PARTICLE_SIZE,
-                                        Rgba(1.0, 0.55, 0.0, 1.0))
+            self._local(local_map, v["plan_debug"], anchor.x, anchor.y, context.get_time())
+        particles = v["particles"]
+        if particles is not None:
+            xy = self._route.point_at(particles.s)[0]
+            xyz = np.vstack([xy.T, np.full(len(xy), PARTICLE_Z)])
+            self._meshcat.SetObject(f"{self.prefix}/particles", _cloud(xyz), PARTICLE_SIZE,
+                                    Rgba(1.0, 0.55, 0.0, 1.0))
         if location is not None:
             path = f"{self.prefix}/estimate"
             self._meshcat.SetObject(path, Sphere(ESTIMATE_RADIUS), Rgba(1.0, 0.0, 0.0, 0.8))

@@ -45,9 +45,10 @@ class FusedOdometry(TimedModule):
     def initial_memory(self) -> OdometryState:
         return OdometryState()
 
-    def compute(self, t: float, inputs: dict) -> Odometry | None:
+    def compute(self, t: float, inputs: dict, memory: OdometryState,
+                rng: None) -> tuple[Odometry | None, OdometryState]:
         enc = inputs["wheel_encoders"]
         if enc is None:
-            return None
-        self.memory = self._filter.update(self.memory, enc, inputs["imu"])
-        return self.memory.odometry()
+            return None, memory
+        memory = self._filter.update(memory, enc, inputs["imu"])
+        return memory.odometry(), memory

@@ -39,9 +39,9 @@ class _Oracle(TimedModule):
                          model_value=None, trace=trace)
         self.DeclareTimedAbstractInput("ground_truth")
 
-    def compute(self, t: float, inputs: dict):
+    def compute(self, t: float, inputs: dict, memory: None, rng: None) -> tuple[object, None]:
         truth = inputs["ground_truth"]
-        return None if truth is None else self._fn(self._route, truth)
+        return (None if truth is None else self._fn(self._route, truth)), None
 
 
 class OracleRoad(_Oracle):

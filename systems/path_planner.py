@@ -10,6 +10,7 @@
     output_ports:
     - motor_command
     - plan_mode
+    - plan_debug
 
 Triggered by the grid map output (20 Hz) with a 12 ms latency (Fig. 14:
 A* 5 ms, elastic band 1.8 ms, DWA 5 ms). It reads the local map, the goal
@@ -19,14 +20,13 @@ MotorCommand stamped with the local map's stamp. Without a local map or a
 goal it commands zero. The algorithm is
 ``beobot_drake.navigation.path_planner``; its state (with the scan obstacle
 tracks that give the DWA its moving obstacles) and the last PlanDebug stay in
-this module's memory for the visualizer; ``plan_mode`` shows the last frame's
+this module's memory; ``plan_debug`` shows the last frame's PlanDebug (for the
+dashboard and Meshcat) and ``plan_mode`` its
 mode ("path", "avoid", "yield", "no_path_straight", "spin", "stop"; "" before
 the first plan) for the brain log.
 """
 
 from dataclasses import replace
-
-from pydrake.common.value import Value
 
 from beobot_drake.config import Timing
 from beobot_drake.messages import MotorCommand
@@ -45,28 +45,31 @@ class PathPlanner(TimedModule):
                          stamped_output=False, trace=trace, seed=seed)
         for name in ("local_map", "nav_goal", "odometry"):
             self.DeclareTimedAbstractInput(name)
-        self.DeclareAbstractOutputPort(
-            "plan_mode", lambda: Value[object](""), self._calc_mode,
-            prerequisites_of_calc={self.abstract_state_ticket(self._mem)})
+        self.DeclareMemoryOutputPort("plan_mode", _mode, "")
+        self.DeclareMemoryOutputPort("plan_debug", _debug)
 
     def initial_memory(self) -> tuple[planning.PlannerState, planning.PlanDebug | None]:
         """(planner state, last PlanDebug)."""
         return (planning.PlannerState(), None)
 
-    def compute(self, t: float, inputs: dict) -> MotorCommand:
+    def compute(self, t: float, inputs: dict, memory: tuple,
+                rng: None) -> tuple[MotorCommand, tuple]:
         local_map, goal = inputs["local_map"], inputs["nav_goal"]
-        state = self.memory[0]
+        state = memory[0]
         if local_map is None or goal is None:
-            self.memory = (replace(state, command=(0.0, 0.0)), None)
-            return MotorCommand(t if local_map is None else local_map.stamp, 0.0, 0.0)
+            return (MotorCommand(t if local_map is None else local_map.stamp, 0.0, 0.0),
+                    (replace(state, command=(0.0, 0.0)), None))
         command, state, debug = self._planner.plan(local_map, goal, inputs["odometry"], state)
-        self.memory = (state, debug)
-        return command
-
-    def _calc_mode(self, context, output) -> None:
-        debug = self.debug(context)
-        output.set_value("" if debug is None else debug.mode)
+        return command, (state, debug)
 
     def debug(self, context) -> planning.PlanDebug | None:
         """The last frame's PlanDebug (A* path, smoothed path, DWA arc, mode) in ``context``."""
-        return context.get_abstract_state(self._mem).get_value()[1]
+        return self.memory_in(context)[1]
+
+
+def _debug(memory: tuple) -> planning.PlanDebug | None:
+    return memory[1]
+
+
+def _mode(memory: tuple) -> str:
+    return "" if memory[1] is None else memory[1].mode

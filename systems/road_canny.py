@@ -32,8 +32,9 @@ class RoadCannySystem(TimedModule):
         validate_road_config(self._config)
         self.DeclareTimedAbstractInput("camera_image")
 
-    def compute(self, t: float, inputs: dict) -> EdgeMap | None:
+    def compute(self, t: float, inputs: dict, memory: None,
+                rng: None) -> tuple[EdgeMap | None, None]:
         image: Image | None = inputs["camera_image"]
         if image is None:
-            return None
-        return compute_edge_map(image.rgb, image.stamp, self._config.canny)
+            return None, None
+        return compute_edge_map(image.rgb, image.stamp, self._config.canny), None

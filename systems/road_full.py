@@ -38,12 +38,11 @@ class RoadFullSystem(TimedModule):
     def initial_memory(self) -> float:
         return math.nan
 
-    def compute(self, t: float, inputs: dict) -> RoadLines | None:
+    def compute(self, t: float, inputs: dict, memory: float,
+                rng: None) -> tuple[RoadLines | None, float]:
         edge_map: EdgeMap | None = inputs["edge_map"]
         if edge_map is None:
-            return None
+            return None, memory
         cfg = self._config
-        road = recognize_road(edge_map, cfg.geometry, cfg.full, cfg.tracking, self.memory)
-        if road.has_vp:
-            self.memory = road.vp[0]
-        return road
+        road = recognize_road(edge_map, cfg.geometry, cfg.full, cfg.tracking, memory)
+        return road, (road.vp[0] if road.has_vp else memory)

@@ -42,9 +42,10 @@ class RoadHeadingSystem(TimedModule):
     def initial_memory(self) -> RoadHeadingState:
         return RoadHeadingState()
 
-    def compute(self, t: float, inputs: dict) -> RoadEstimate | None:
+    def compute(self, t: float, inputs: dict, memory: RoadHeadingState,
+                rng: None) -> tuple[RoadEstimate | None, RoadHeadingState]:
         imu: ImuReading | None = inputs["imu"]
         if imu is None:
-            return None
-        self.memory, estimate = self._estimator.step(self.memory, imu, inputs["road_lines"])
-        return estimate
+            return None, memory
+        memory, estimate = self._estimator.step(memory, imu, inputs["road_lines"])
+        return estimate, memory

@@ -40,9 +40,10 @@ class RoadTrackingSystem(TimedModule):
     def initial_memory(self) -> TrackerState:
         return TrackerState()
 
-    def compute(self, t: float, inputs: dict) -> RoadLines | None:
+    def compute(self, t: float, inputs: dict, memory: TrackerState,
+                rng: None) -> tuple[RoadLines | None, TrackerState]:
         edge_map: EdgeMap | None = inputs["edge_map"]
         if edge_map is None:
-            return None
-        self.memory, road = self._tracker.step(self.memory, edge_map, inputs["road_lines_full"])
-        return road
+            return None, memory
+        memory, road = self._tracker.step(memory, edge_map, inputs["road_lines_full"])
+        return road, memory

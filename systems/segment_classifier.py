@@ -33,10 +33,11 @@ class SegmentClassifierSystem(TimedModule):
         self._classifier = classifier
         self.DeclareTimedAbstractInput("visual_features")
 
-    def compute(self, t: float, inputs: dict) -> SegmentLikelihood | None:
+    def compute(self, t: float, inputs: dict, memory: None,
+                rng: None) -> tuple[SegmentLikelihood | None, None]:
         features: VisualFeatures | None = inputs["visual_features"]
         if features is None:
-            return None
+            return None, None
         return SegmentLikelihood(stamp=features.stamp,
                                  segment_ids=self._classifier.segment_ids,
-                                 probs=self._classifier.likelihood(features.gist))
+                                 probs=self._classifier.likelihood(features.gist)), None

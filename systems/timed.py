@@ -43,12 +43,25 @@ the newest acquisition time per source from its inputs.
 
 All handlers of one dispatch share one ``state`` (pydrake semantics), so they
 read and write ``state``, never the context's state.
+
+State lives in the Context (DESIGN.md "Parallel execution"): ``compute(t,
+inputs, memory, rng) -> (value, memory)`` is a function of its arguments, the
+memory is abstract state, and ``rng`` is the trigger's generator derived from
+(seed, module name, trigger seq). So the compute may run on another core: with
+a ``ComputePool`` attached (``attach_pool``), a module whose declared latency
+is at least the pool's ``min_latency`` submits its compute at the trigger and
+collects the result at the release (or at the next trigger, whose busy check
+and memory need it). If the result is not ready the simulator waits, in wall
+time only; the trace records the wait (``wait_s``). Inputs are read on the
+simulator's thread at the trigger, so what the compute sees, and therefore
+the run, is the same inline and in parallel.
 """
 
 import copy
 import math
 import time
 import zlib
+from concurrent.futures import Future
 
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
@@ -56,6 +69,7 @@ from pydrake.systems.framework import EventStatus, InputPort, LeafSystem
 
 from beobot_drake.config import Timing
 from beobot_drake.messages import Immutable, Stamped, merge_sources
+from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.timing_trace import TimingTrace, TraceRow
 
 _EPS = 1e-9
@@ -70,6 +84,43 @@ def _released_before(release_t: float, t: float) -> bool:
     return release_t < t - _EPS * max(1.0, abs(t))
 
 
+class _Pending:
+    """A compute in flight on a pool worker; ``settle`` waits for it once and keeps the result.
+
+    Shared, never copied, by Drake's deep copies of the state that holds it:
+    every copy must see the one result.
+    """
+
+    __slots__ = ("_future", "_row", "_finish", "_settled", "value", "memory")
+
+    def __init__(self, future: Future, row: TraceRow, finish) -> None:
+        self._future, self._row, self._finish = future, row, finish
+        self._settled = False
+        self.value: object = None
+        self.memory: object = None
+
+    def settle(self) -> "_Pending":
+        if not self._settled:
+            start = time.perf_counter()
+            value, memory, wall = self._future.result()  # re-raises the compute's error
+            self._row.wait_s += time.perf_counter() - start
+            self._row.wall_s += wall
+            self._settled = True
+            self.memory = memory
+            self.value = self._finish(value, self._row)
+        return self
+
+    def __copy__(self) -> "_Pending":
+        return self
+
+    def __deepcopy__(self, memo: dict) -> "_Pending":
+        return self
+
+
+def _settled(value: object) -> object:
+    return value.settle().value if isinstance(value, _Pending) else value
+
+
 class _Queue:
     """The in-flight state: next trigger seq and entries ``(release_t, seq, output value)``.
 
@@ -77,7 +128,8 @@ class _Queue:
     unrestricted-update time (DESIGN.md "Speed"); a plain nested tuple costs
     ~13 us per copy through ``copy.deepcopy``'s recursion. The queue is never
     mutated (each event stores a new one), so a copy shares it unless an entry
-    holds a value that is not ``Immutable``.
+    holds a value that is not ``Immutable``. An entry's value may be a
+    ``_Pending`` compute, which settles to None (nothing to release) or a value.
     """
 
     __slots__ = ("seq", "entries", "_shared")
@@ -85,16 +137,27 @@ class _Queue:
     def __init__(self, seq: int, entries: tuple = ()) -> None:
         self.seq = seq
         self.entries = entries
-        self._shared = all(isinstance(e[2], Immutable) for e in entries)
+        self._shared = all(isinstance(e[2], Immutable | _Pending) for e in entries)
 
     def __deepcopy__(self, memo: dict) -> "_Queue":
         if self._shared:
             return self
         return _Queue(self.seq, copy.deepcopy(self.entries, memo))
 
+    def settled(self) -> tuple:
+        """The entries with every pending compute settled and the None results dropped."""
+        out = tuple((r, s, _settled(v)) for r, s, v in self.entries)
+        return tuple(e for e in out if e[2] is not None)
+
 
 class TimedModule(LeafSystem):
-    """Base class; subclasses declare inputs and implement ``compute``."""
+    """Base class; subclasses declare inputs and implement ``compute``.
+
+    ``USES_RNG``: the subclass draws from the ``rng`` argument of ``compute``
+    (otherwise it receives None, and no generator is made).
+    """
+
+    USES_RNG = False
 
     def __init__(self, *, name: str, timing: Timing, subsystem: str, output_name: str,
                  model_value: object = None, stamped_output: bool = True,
@@ -112,9 +175,7 @@ class TimedModule(LeafSystem):
         self._trace = trace
         self._seed = (int(seed), zlib.crc32(name.encode()))
         self._inputs: list[tuple[str, InputPort]] = []
-        self._rng: np.random.Generator | None = None
-        self._seq_now = 0
-        self.memory: object = None
+        self._pool: ComputePool | None = None
 
         initial = Stamped(model_value, math.nan) if stamped_output else model_value
         self._out = self.DeclareAbstractState(Value[object](initial))
@@ -124,6 +185,7 @@ class TimedModule(LeafSystem):
 
         lat = timing.latency
         self._fixed = lat.kind == "fixed"
+        self._needs_rng = self.USES_RNG or lat.kind == "normal"
         self._release_event = self._fixed and release_event
         if self._release_event or (self._fixed and lat.mean == 0):
             self.DeclareStateOutputPort(output_name, self._out)
@@ -155,24 +217,47 @@ class TimedModule(LeafSystem):
         self._inputs.append((name, port))
         return port
 
+    def DeclareMemoryOutputPort(self, name: str, view, model_value: object = None) -> None:
+        """An output ``view(memory)`` of the module's memory (e.g. MCL's particles).
+
+        It shows the memory of the last trigger, as an inline compute leaves it;
+        a compute in flight is waited for.
+        """
+        def calc(context, output) -> None:
+            output.set_value(view(self.memory_in(context)))
+
+        self.DeclareAbstractOutputPort(
+            name, lambda: Value[object](model_value), calc,
+            prerequisites_of_calc={self.abstract_state_ticket(self._mem)})
+
+    def memory_in(self, context) -> object:
+        """The module's memory in ``context`` (a compute in flight is waited for)."""
+        return _settled_memory(context.get_abstract_state(self._mem).get_value())
+
     def initial_memory(self) -> object:
         """Per-module memory kept in abstract state between triggers (keep it small)."""
         return None
 
-    def compute(self, t: float, inputs: dict[str, object]) -> object:
-        """Return the value to publish after the latency, or None for nothing."""
+    def compute(self, t: float, inputs: dict[str, object], memory: object,
+                rng: np.random.Generator | None) -> tuple[object, object]:
+        """``(value to publish after the latency or None for nothing, new memory)``.
+
+        A function of its arguments only: it may run on a worker thread.
+        ``rng`` is the trigger's generator (None unless ``USES_RNG``).
+        """
         raise NotImplementedError(f"{type(self).__name__} must implement the abstract compute()")
 
-    @property
-    def rng(self) -> np.random.Generator:
-        """A generator for this trigger, derived from (seed, module name, trigger seq).
+    def attach_pool(self, pool: ComputePool | None) -> None:
+        """Run this module's computes on ``pool`` if its latency allows (None: inline)."""
+        lat = self.timing.latency
+        asynchronous = (pool is not None and lat.kind != "measured"
+                        and lat.min_bound() >= pool.min_latency)
+        self._pool = pool if asynchronous else None
 
-        Deriving it from the trigger counter in state keeps runs reproducible
-        however often outputs are evaluated.
-        """
-        if self._rng is None:
-            self._rng = np.random.default_rng((*self._seed, self._seq_now))
-        return self._rng
+    @property
+    def parallel(self) -> bool:
+        """Whether the computes run on a ComputePool worker."""
+        return self._pool is not None
 
     # ---- output and event handlers -----------------------------------------
     def _calc_released(self, context, output) -> None:
@@ -182,7 +267,9 @@ class TimedModule(LeafSystem):
         for release_t, _, entry in context.get_abstract_state(self._queue).get_value().entries:
             if not _released_before(release_t, t):
                 break
-            value = entry
+            entry = _settled(entry)
+            if entry is not None:
+                value = entry
         output.set_value(value)
 
     def _release_due(self, t: float, state) -> tuple[int, tuple]:
@@ -192,12 +279,18 @@ class TimedModule(LeafSystem):
         while n < len(queue) and _due(queue[n][0], t):
             n += 1
         if n:
-            for release_t, s, _ in queue[:n]:
+            released = None
+            for release_t, s, entry in queue[:n]:
+                entry = _settled(entry)
+                if entry is None:
+                    continue
+                released = entry
                 if self._trace is not None:
                     # Without a release event the output showed it from release_t on.
                     self._trace.release(self.get_name(), s,
                                         t if self._release_event else release_t)
-            state.get_mutable_abstract_state(self._out).set_value(queue[n - 1][2])
+            if released is not None:
+                state.get_mutable_abstract_state(self._out).set_value(released)
             queue = queue[n:]
             state.get_mutable_abstract_state(self._queue).set_value(_Queue(seq, queue))
         return seq, queue
@@ -228,17 +321,34 @@ class TimedModule(LeafSystem):
             values[name] = v
         return values, stamps, lineage
 
-    def _latency(self, wall: float) -> float:
-        lat = self.timing.latency
-        if lat.kind == "fixed":
-            return lat.mean
-        if lat.kind == "normal":
-            return max(lat.min, float(self.rng.normal(lat.mean, lat.std)))
-        return wall * lat.scale
+    def _timed_compute(self, t: float, values: dict, memory: object,
+                       rng: np.random.Generator | None) -> tuple[object, object, float]:
+        start = time.perf_counter()
+        value, memory = self.compute(t, values, memory, rng)
+        return value, memory, time.perf_counter() - start
+
+    def _finish(self, value: object, row: TraceRow) -> object:
+        """The published form of a compute's ``value`` (None: nothing to release)."""
+        if value is None:
+            # No output: no lineage and no latency, as an inline compute records it.
+            row.status, row.sources, row.latency_s = "none", {}, 0.0
+            if self._trace is not None:
+                self._trace.discard(row.module, row.seq)
+            return None
+        if self._stamped:
+            stamp = getattr(value, "stamp", None)
+            if not isinstance(stamp, float):
+                stamp = max(row.sources.values())
+            value = Stamped(value, stamp, tuple(sorted(row.sources.items())))
+        return value
 
     def _on_trigger(self, context, state) -> EventStatus:
         t = context.get_time()
         seq, queue = self._release_due(t, state)
+        # Whether the module is busy, and the memory the next compute starts from,
+        # depend on the computes still in flight: settle them (the identity of
+        # inline and parallel runs rests on it).
+        queue = _Queue(seq, queue).settled()
         name = self.get_name()
         row = TraceRow(module=name, subsystem=self.subsystem, output=self.output_name,
                        seq=seq, trigger_t=t, status="pending")
@@ -251,31 +361,37 @@ class TimedModule(LeafSystem):
                 self._trace.trigger(row)
             return EventStatus.Succeeded()
 
-        # Wall time includes reading inputs: for the camera that is the render.
+        # Wall time includes reading inputs: for the camera that may be the render.
         start = time.perf_counter()
         values, row.inputs, lineage = self._read_inputs(context)
-        self._seq_now, self._rng = seq, None
-        self.memory = state.get_abstract_state(self._mem).get_value()
-        result = self.compute(t, values)
-        row.wall_s = time.perf_counter() - start
-        state.get_mutable_abstract_state(self._mem).set_value(self.memory)
-
-        if result is None:
-            row.status = "none"
-            state.get_mutable_abstract_state(self._queue).set_value(_Queue(seq + 1, queue))
-            if self._trace is not None:
-                self._trace.trigger(row)
-            return EventStatus.Succeeded()
-
+        memory = _settled_memory(state.get_abstract_state(self._mem).get_value())
+        rng = np.random.default_rng((*self._seed, seq)) if self._needs_rng else None
+        lat = self.timing.latency
+        # A drawn latency comes first from the trigger's generator, so that the
+        # release time is known before the compute (which may be in flight).
+        latency = (max(lat.min, float(rng.normal(lat.mean, lat.std)))
+                   if lat.kind == "normal" else lat.mean)
         # Station modules are the sources: their data is acquired at t.
         row.sources = ({self.output_name: t} if self.subsystem == "station"
                        else lineage or {self.output_name: t})
-        if self._stamped:
-            stamp = getattr(result, "stamp", None)
-            if not isinstance(stamp, float):
-                stamp = max(row.sources.values())
-            result = Stamped(result, stamp, tuple(sorted(row.sources.items())))
-        latency = self._latency(row.wall_s)
+        if self._pool is not None:
+            future = self._pool.submit(self._timed_compute, t, values, memory, rng)
+            row.wall_s = time.perf_counter() - start
+            result = pending = _Pending(future, row, self._finish)
+            state.get_mutable_abstract_state(self._mem).set_value(pending)
+        else:
+            value, memory = self.compute(t, values, memory, rng)
+            row.wall_s = time.perf_counter() - start
+            state.get_mutable_abstract_state(self._mem).set_value(memory)
+            if lat.kind == "measured":
+                latency = row.wall_s * lat.scale
+            result = self._finish(value, row)
+            if result is None:
+                state.get_mutable_abstract_state(self._queue).set_value(_Queue(seq + 1, queue))
+                if self._trace is not None:
+                    self._trace.trigger(row)
+                return EventStatus.Succeeded()
+
         release_t = t + latency
         if not self._fixed:
             tick = self.timing.release_tick
@@ -286,10 +402,27 @@ class TimedModule(LeafSystem):
         if self._trace is not None:
             self._trace.trigger(row)
         if _due(release_t, t):
-            state.get_mutable_abstract_state(self._out).set_value(result)
-            if self._trace is not None:
-                self._trace.release(name, seq, t)
+            result = _settled(result)
+            if result is not None:
+                state.get_mutable_abstract_state(self._out).set_value(result)
+                if self._trace is not None:
+                    self._trace.release(name, seq, t)
         else:
             queue = queue + ((release_t, seq, result),)
         state.get_mutable_abstract_state(self._queue).set_value(_Queue(seq + 1, queue))
         return EventStatus.Succeeded()
+
+
+def _settled_memory(memory: object) -> object:
+    return memory.settle().memory if isinstance(memory, _Pending) else memory
+
+
+def attach_pool(systems, pool: ComputePool | None) -> list[str]:
+    """``attach_pool`` on every TimedModule of ``systems``; returns the names that run on it."""
+    names = []
+    for system in systems:
+        if isinstance(system, TimedModule):
+            system.attach_pool(pool)
+            if system.parallel:
+                names.append(system.get_name())
+    return names

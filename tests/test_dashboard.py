@@ -32,17 +32,10 @@ from beobot_drake.perception.road.road_messages import RoadLines
 from beobot_drake.systems.dashboard_recorder import DashboardRecorder
 from beobot_drake.systems.path_planner import PathPlanner
 from beobot_drake.timing_trace import TimingTrace
-from beobot_drake.world.loaded_world import load_world
 
-CAMPUS = "models/campus/campus.yaml"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 NAV_PATHS = ("/nav/local/map", "/nav/local/astar", "/nav/local/smoothed", "/nav/local/dwa",
              "/nav/estimate")
-
-
-@pytest.fixture(scope="module")
-def world():
-    return load_world(CAMPUS)
 
 
 def _local_map() -> LocalMap:
@@ -178,7 +171,6 @@ def _run_loop(world, overlays: list[str], *, out_dir=None, window=None, meshcat=
     xy, heading = route.point_at(scenario.start_offset_m)
     set_start_pose(plant, plant.GetMyMutableContextFromRoot(sim.get_mutable_context()),
                    float(xy[0]), float(xy[1]), float(heading))
-    visuals.bind(sim.get_context())
     sim.Initialize()
     sim.AdvanceTo(scenario.duration)
     return visuals, sim

@@ -24,7 +24,6 @@ from beobot_drake.hardware.record_replay import Recorder, log_origin_utime, repl
 from beobot_drake.messages import MotorCommand
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.systems.timed import TimedModule
-from beobot_drake.world.loaded_world import load_world
 
 OVERLAYS = ["station.camera.enabled=false", "route=ATHL", "crowd=low", "random_seed=2"]
 LIVE_S = 3.0
@@ -39,16 +38,17 @@ class ScanBrain(TimedModule):
                          stamped_output=False, trace=trace)
         self.DeclareTimedAbstractInput("laser_scan")
 
-    def compute(self, t: float, inputs: dict) -> MotorCommand:
+    def compute(self, t: float, inputs: dict, memory: None,
+                rng: None) -> tuple[MotorCommand, None]:
         scan = inputs["laser_scan"]
         if scan is None:
-            return MotorCommand(t, 0.0, 0.0)
+            return MotorCommand(t, 0.0, 0.0), None
         r = np.where(np.isfinite(scan.ranges) & (scan.ranges > 0), scan.ranges, scan.range_max)
         mid = len(r) // 2
         front = r[mid - 60:mid + 60].min()
         left, right = r[mid + 100:mid + 300].mean(), r[mid - 300:mid - 100].mean()
         return MotorCommand(scan.stamp, float(np.clip(0.4 * (front - 1.0), 0.0, 0.6)),
-                            float(np.clip(0.05 * (left - right), -0.3, 0.3)))
+                            float(np.clip(0.05 * (left - right), -0.3, 0.3))), None
 
 
 def scan_brain(builder, scenario, world, trace):
@@ -63,10 +63,9 @@ def _commands(bus, channel, clock) -> list:
 
 
 @pytest.fixture(scope="module")
-def live(tmp_path_factory):
+def live(world, tmp_path_factory):
     """A lockstep rehearsal: the sim station as an LCM driver, the brain on the hardware station."""
     scenario = load_scenario(None, OVERLAYS)
-    world = load_world(scenario.world.campus)
     bus = DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, bus)
     loop = BuildHardwareLoop(scenario, world, scan_brain, lcm=bus)
@@ -110,12 +109,11 @@ def test_sim_driver_feeds_the_hardware_station_and_follows_the_commands(live):
     assert driver.station.collision_log.count(robot_at_fault=True) == 0
 
 
-def test_replay_gives_the_live_commands_faster_than_real_time(live):
+def test_replay_gives_the_live_commands(live):
     scenario, world, _, loop, commands, log, recorder, _ = live
     assert log_origin_utime(log, "STATUS") == loop.station.clock.origin_utime
     report = replay_log(log, scenario, world, scan_brain)
     assert report.events == recorder.count
-    assert report.speedup > 2.0
     replayed = [c for c in report.commands if c.stamp <= commands[-1].stamp + 1e-9]
     assert len(replayed) == len(commands)
     live_arr = np.array([(c.stamp, c.v, c.omega) for c in commands])
@@ -160,7 +158,10 @@ def test_replay_cli_reports_commands_and_timing(live, tmp_path):
     assert _cli(["replay", str(log), "--out", str(out)] + [
         a for o in OVERLAYS for a in ("--set", o)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["speedup"] > 2.0 and summary["motor_commands"] > 100
+    # The speedup (benchmarks/bench_replay.py measures it) is the replayed sim time per
+    # wall second; the replay covers the whole live run.
+    assert summary["sim_time_s"] >= LIVE_S and summary["motor_commands"] > 100
+    assert summary["speedup"] == pytest.approx(summary["sim_time_s"] / summary["wall_time_s"])
     with open(out / "commands.csv") as f:
         assert len(list(csv.DictReader(f))) == summary["motor_commands"]
     assert (out / "trace.csv").is_file()

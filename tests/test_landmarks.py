@@ -37,7 +37,6 @@ from beobot_drake.perception.salient_similarity import sf_prox, sf_sim, sf_sim_m
 from beobot_drake.perception.training_frames import TrainingFrames, render_route_frames
 from beobot_drake.systems.landmark_matcher import LandmarkMatcher
 from beobot_drake.timing_trace import TimingTrace
-from beobot_drake.world.loaded_world import load_world
 
 ROUTE = "ATHL"
 # Measured recall on this drive pair is 0.27 (precision 1.0); the paper reports about 0.20.
@@ -55,8 +54,7 @@ class Drives:
 
 
 @pytest.fixture(scope="module")
-def drives() -> Drives:
-    world = load_world("models/campus/campus.yaml")
+def drives(world) -> Drives:
     fc = FeaturesConfig()
     train = render_route_frames(world, ROUTE, 1.0, lighting="training", crowd=None, seed=0)
     test = render_route_frames(world, ROUTE, 1.0, lighting="late_afternoon", crowd="low", seed=1,
@@ -334,12 +332,11 @@ def test_module_that_finds_nothing_waits_its_miss_hold(drives: Drives) -> None:
     calls = []
     original = system.compute
 
-    def counting(t, inputs):
-        before = system.memory
-        result = original(t, inputs)
-        if system.memory != before:
+    def counting(t, inputs, memory, rng):
+        result, after = original(t, inputs, memory, rng)
+        if after != memory:
             calls.append(t)
-        return result
+        return result, after
 
     system.compute = counting
     sim = Simulator(system)

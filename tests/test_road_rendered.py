@@ -32,20 +32,13 @@ from beobot_drake.systems.road_heading import RoadHeadingSystem
 from beobot_drake.systems.road_tracking import RoadTrackingSystem
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
-from beobot_drake.world.loaded_world import load_world
 
-CAMPUS = "models/campus/campus.yaml"
 INFO = camera_info(CameraConfig())
 FX, CX, CY = INFO.focal_x(), INFO.center_x(), INFO.center_y()
 CFG = RoadConfig()
 # Bounds: VP median error, share of frames within 8 px, heading median error.
 VP_MEDIAN_PX, VP_NEAR_PX, VP_NEAR_SHARE, HEADING_MEDIAN_DEG = 3.0, 8.0, 0.85, 0.6
 FPS, SPEED = 30.0, 0.8
-
-
-@pytest.fixture(scope="module")
-def world():
-    return load_world(CAMPUS)
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +141,8 @@ class FrameSource(TimedModule):
                          output_name="camera_image", stamped_output=False)
         self._rgb = rgb
 
-    def compute(self, t: float, inputs: dict) -> Image:
-        return Image(stamp=t, rgb=self._rgb)
+    def compute(self, t: float, inputs: dict, memory: None, rng: None) -> tuple[Image, None]:
+        return Image(stamp=t, rgb=self._rgb), None
 
 
 class HeadingSource(TimedModule):
@@ -160,8 +153,9 @@ class HeadingSource(TimedModule):
                          stamped_output=False)
         self._heading = heading
 
-    def compute(self, t: float, inputs: dict) -> ImuReading:
-        return ImuReading(stamp=t, heading=self._heading, yaw_rate=0.0)
+    def compute(self, t: float, inputs: dict, memory: None,
+                rng: None) -> tuple[ImuReading, None]:
+        return ImuReading(stamp=t, heading=self._heading, yaw_rate=0.0), None
 
 
 def test_road_modules_run_at_fig10_rates_and_estimate_the_road(world, renderer) -> None:

@@ -28,9 +28,8 @@ class Source(TimedModule):
     def initial_memory(self):
         return 0
 
-    def compute(self, t, inputs):
-        self.memory += 1
-        return Tick(t, self.memory)
+    def compute(self, t, inputs, memory, rng):
+        return Tick(t, memory + 1), memory + 1
 
 
 class Follower(TimedModule):
@@ -40,9 +39,9 @@ class Follower(TimedModule):
         super().__init__(subsystem="test", output_name="out", **kw)
         self.DeclareTimedAbstractInput("upstream")
 
-    def compute(self, t, inputs):
+    def compute(self, t, inputs, memory, rng):
         up = inputs["upstream"]
-        return None if up is None else up.n
+        return (None if up is None else up.n), memory
 
 
 def _run(systems_and_links, t_end):
@@ -145,10 +144,10 @@ def test_pipeline_keeps_every_result_in_order():
                              subsystem="test", output_name="out")
             self.DeclareTimedAbstractInput("x")
 
-        def compute(self, t, inputs):
+        def compute(self, t, inputs, memory, rng):
             if inputs["x"] is not None and (not seen or seen[-1] != inputs["x"]):
                 seen.append(inputs["x"])
-            return None
+            return None, memory
 
     _run(([src, pipe, Probe()], [(0, 1, "upstream"), (1, 2, "x")]), 3.0)
     rel = trace.released("pipe")

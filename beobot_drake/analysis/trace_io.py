@@ -72,6 +72,9 @@ class Trace:
     inputs: tuple[dict[str, float], ...]
     sources: tuple[dict[str, float], ...]
     refused: tuple[RefusedRow, ...] = ()
+    # Wall seconds the simulator waited for each compute (parallel runs); 0 where the
+    # file has no ``wait_s`` column (traces written before it existed, inline runs).
+    wait_s: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.module.size)
@@ -204,6 +207,7 @@ def _parse_trace_row(row: dict[str, str]) -> tuple:
         trigger_t, release_t, status,
         _number(row, "latency_s", optional=True), _number(row, "wall_s", optional=True),
         _stamp_map(row, "inputs"), _stamp_map(row, "sources"),
+        _number(row, "wait_s", optional=True) if "wait_s" in row else 0.0,
     )
 
 
@@ -226,7 +230,7 @@ def load_trace(path: str | Path, *, strict: bool = True) -> Trace:
         if strict:
             raise TraceFileError(f"{path}:{line}: {problem}")
         refused.append(RefusedRow(line, problem))
-    cols = list(zip(*parsed, strict=True)) if parsed else [()] * len(TRACE_COLUMNS)
+    cols = list(zip(*parsed, strict=True)) if parsed else [()] * (len(TRACE_COLUMNS) + 1)
     return Trace(
         path=path,
         module=np.array(cols[0], dtype=str),
@@ -241,6 +245,7 @@ def load_trace(path: str | Path, *, strict: bool = True) -> Trace:
         inputs=tuple(cols[9]),
         sources=tuple(cols[10]),
         refused=tuple(refused),
+        wait_s=np.nan_to_num(np.array(cols[11], dtype=float)),
     )
 
 

@@ -1,0 +1,147 @@
+"""RenderProcess: the station camera rendered in a worker process (DESIGN.md "Parallel execution").
+
+The camera render is the largest single cost of a run (~14 ms a frame on
+llvmpipe) and, done at the trigger, it sits on the simulator's critical path.
+A real camera delivers a frame about one frame period after exposure
+(``CameraConfig.timing``), so the frame triggered at t may be rendered while
+the simulator advances, as long as it is ready at t + latency. The render
+cannot move to a thread: RenderEngineVtk's EGL context is bound to the thread
+that made it, and a render holds the GIL. So a process of its own builds the
+station's scene (``PoseRenderer.for_station``) and draws each snapshot the
+camera sends it: the robot pose and the crowd's state at the trigger. The
+frame is the one the station's own RgbdSensor would draw at that instant,
+pixel for pixel (``tests/test_parallel_execution.py``).
+
+The process ends with the run (``close``), at interpreter exit, and by
+itself when its pipe closes, i.e. whenever the simulating process dies, even
+by SIGKILL: it never outlives the run.
+"""
+
+from __future__ import annotations
+
+import atexit
+import multiprocessing as mp
+import os
+import threading
+import traceback
+
+import numpy as np
+
+from beobot_drake.config import Scenario
+
+# Set before the worker imports numpy/OpenCV: one thread each, the render has the core.
+_WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+_READY_TIMEOUT_S = 300.0
+
+
+def _serve(conn, scenario: Scenario, env: dict[str, str]) -> None:
+    """The worker: build the scene, then answer (x, y, yaw, crowd_state) with RGB bytes."""
+    os.environ.update(env)
+    try:
+        from beobot_drake.diagrams.pose_renderer import PoseRenderer
+        from beobot_drake.world.loaded_world import load_world
+
+        renderer = PoseRenderer.for_station(scenario, load_world(scenario.world.campus))
+        conn.send(("ready", None))
+    except Exception:  # noqa: BLE001 - the parent raises it with the worker's traceback
+        conn.send(("error", traceback.format_exc()))
+        return
+    while True:
+        try:
+            request = conn.recv()
+        except (EOFError, OSError):
+            return  # the simulating process is gone
+        if request is None:
+            return
+        try:
+            rgb = renderer.render_snapshot(*request)
+        except Exception:  # noqa: BLE001 - the parent raises it with the worker's traceback
+            conn.send_bytes(("render failed:\n" + traceback.format_exc()).encode())
+            return
+        try:
+            conn.send_bytes(rgb.tobytes())
+        except (BrokenPipeError, OSError):
+            return
+
+
+class RenderProcess:
+    """Client of one render worker process; ``render_snapshot`` as ``PoseRenderer``'s."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        cam = scenario.station.camera
+        self._shape = (cam.height, cam.width, 3)
+        ctx = mp.get_context("spawn")  # Drake and VTK are not fork-safe
+        self._conn, child = ctx.Pipe()
+        env = {**_WORKER_ENV, "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS", "")}
+        env = {k: v for k, v in env.items() if v}
+        self._proc = ctx.Process(target=_serve, args=(child, scenario, env),
+                                 name="beobot-render", daemon=True)
+        self._proc.start()
+        child.close()
+        self._lock = threading.Lock()
+        self._ready = False
+        self._closed = False
+        atexit.register(self.close)
+
+    @property
+    def pid(self) -> int | None:
+        return self._proc.pid
+
+    def wait_ready(self) -> None:
+        """Block until the worker has built its scene (raises if it failed)."""
+        with self._lock:
+            if not self._ready:
+                self._await_ready()
+
+    def _await_ready(self) -> None:
+        if not self._conn.poll(_READY_TIMEOUT_S):
+            raise RuntimeError(f"render worker (pid {self.pid}) did not start within "
+                               f"{_READY_TIMEOUT_S:.0f} s")
+        kind, detail = self._conn.recv()
+        if kind != "ready":
+            raise RuntimeError(f"render worker (pid {self.pid}) failed to start:\n{detail}")
+        self._ready = True
+
+    def render_snapshot(self, x: float, y: float, yaw: float,
+                        crowd_state: np.ndarray | None) -> np.ndarray:
+        """The station camera's frame from (x, y, yaw) with the crowd in ``crowd_state``."""
+        with self._lock:
+            if self._closed:
+                raise RuntimeError("RenderProcess: render after close()")
+            if not self._ready:
+                self._await_ready()
+            self._conn.send((float(x), float(y), float(yaw),
+                             None if crowd_state is None else np.asarray(crowd_state)))
+            try:
+                data = self._conn.recv_bytes()
+            except EOFError:
+                raise RuntimeError(f"render worker (pid {self.pid}) died") from None
+        if len(data) != int(np.prod(self._shape)):
+            raise RuntimeError(f"render worker (pid {self.pid}): "
+                               f"{data[:2000].decode(errors='replace')}")
+        return np.frombuffer(data, np.uint8).reshape(self._shape)
+
+    def cpu_s(self) -> float:
+        """CPU seconds the worker has used so far (user + system, all its threads)."""
+        try:
+            with open(f"/proc/{self.pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except (OSError, TypeError):
+            return 0.0
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    def close(self) -> None:
+        """End the worker (idempotent): ask it to stop, then terminate it if it does not."""
+        if self._closed:
+            return
+        self._closed = True
+        atexit.unregister(self.close)
+        try:
+            self._conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self._proc.join(timeout=5.0)
+        if self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join(timeout=5.0)
+        self._conn.close()
