@@ -5,6 +5,9 @@
   maneuver (its ``avoid``, ``no_path_straight`` and ``spin`` modes);
 - ``guidance_modes``: the fraction of time the goal manager steered by the
   road estimate, the route map or heading hold (§3.2.3 degraded modes);
+- ``loc_error_samples_m``: the 1 s window means behind ``loc_error_*`` (the
+  report pools them over seeds, Figs. 18, 21, 22), with
+  ``loc_error_samples_avoiding`` when the navigation brain drove;
 - ``landmark_*``: the landmark matches MCL received (§3.1, Eqs. 2-4) and,
   for evaluation only, how far each put the robot from the truth at the
   time it arrived (``landmark_match_error``).
@@ -16,6 +19,7 @@ from collections import Counter
 
 import numpy as np
 
+from beobot_drake.analysis.evaluation_samples import AVOIDING_MODES, avoiding_windows
 from beobot_drake.analysis.localization_metrics import (
     avoidance_time,
     landmark_match_errors,
@@ -23,9 +27,6 @@ from beobot_drake.analysis.localization_metrics import (
 )
 from beobot_drake.localization.observations import LandmarkMatch
 from beobot_drake.world.topological_map import Route, TopologicalMap
-
-AVOIDING_MODES = {"avoid", "no_path_straight", "spin"}
-
 
 # A match this far from the truth is beyond the simulated goal's 3 m maximum.
 LANDMARK_OUTLIER_M = 3.0
@@ -54,7 +55,11 @@ def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
     if err is not None:
         out |= {"loc_error_median_m": err.median_m, "loc_error_p75_m": err.p75_m,
                 "loc_error_max_m": err.max_m, "loc_error_windows": err.windows,
-                "loc_valid_fraction": err.valid_fraction}
+                "loc_valid_fraction": err.valid_fraction,
+                "loc_error_samples_m": [round(v, 4) for v in err.window_means]}
+        if any(plan_modes):  # Fig. 22: the windows during obstacle avoidance
+            out["loc_error_samples_avoiding"] = avoiding_windows(
+                np.array(err.window_t0), np.array(err.window_t1), rows)
     lm_err = landmark_match_errors(route, matches, gt_log)
     if len(lm_err):
         out |= {"landmark_matches": len(lm_err),

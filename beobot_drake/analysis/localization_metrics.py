@@ -28,6 +28,10 @@ class LocalizationError:
     max_m: float
     windows: int
     valid_fraction: float
+    # Each window's mean error and its first and last sample time (the report's samples).
+    window_means: tuple[float, ...] = ()
+    window_t0: tuple[float, ...] = ()
+    window_t1: tuple[float, ...] = ()
 
 
 def localization_error(topo: TopologicalMap, route: Route, t_est: np.ndarray,
@@ -45,8 +49,11 @@ def localization_error(topo: TopologicalMap, route: Route, t_est: np.ndarray,
     err = np.asarray(topo.graph_distance(route, s_est[valid], s_true), float)
     n = len(err) // WINDOW
     means = err[: n * WINDOW].reshape(n, WINDOW).mean(axis=1)
+    t_win = t_est[valid][: n * WINDOW].reshape(n, WINDOW)
     return LocalizationError(float(np.median(means)), float(np.percentile(means, 75)),
-                             float(means.max()), n, float(valid.mean()))
+                             float(means.max()), n, float(valid.mean()),
+                             tuple(means.tolist()), tuple(t_win[:, 0].tolist()),
+                             tuple(t_win[:, -1].tolist()))
 
 
 def true_arc_length(route: Route, t: np.ndarray, gt_log: np.ndarray) -> np.ndarray:

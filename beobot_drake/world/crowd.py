@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from beobot_drake.config import CROWDS, ROUTES, CrowdConfig
+from beobot_drake.world.crowd_proximity import CrowdProximityLog
 from beobot_drake.world.crowd_snapshot import CrowdSnapshot
 
 # Table I: pedestrian density, persons per metre of road.
@@ -315,6 +316,8 @@ class CrowdModel:
         self._p0 = HEADER_SIZE
         self._v0 = self._p0 + self.pool_size * len(PERSON_FIELDS)
         self.state_size = self._v0 + self.vehicle_pool_size * len(VEHICLE_FIELDS)
+        # Side log for the evaluation (closest approach, time near people); never read here.
+        self.proximity = CrowdProximityLog()
 
     @classmethod
     def from_config(cls, roads: list[tuple[np.ndarray, float]], config: CrowdConfig,
@@ -523,6 +526,9 @@ class CrowdModel:
         self._spawn_vehicles(state, robot, robot_vel, length, rng)
         state[H_STEP] += 1.0
         state[H_CLOCK] = state[H_CLOCK] + dt if now is None else now
+        ppl = self.people(state)
+        self.proximity.observe(state[H_CLOCK], dt, robot, robot_yaw,
+                               ppl[ppl[:, P_ACTIVE] > 0.5][:, [P_X, P_Y]])
         return state
 
     def _obstacles(self, state: np.ndarray, robot: np.ndarray,
