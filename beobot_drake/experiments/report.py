@@ -289,6 +289,32 @@ def _crowd(rows: list[dict]) -> list[str]:
                                                  for _, t, u in CROWD_METRICS]], body), ""]
 
 
+def _turns(results: list[RunResult]) -> list[str]:
+    body = []
+    for route in PROTOCOL_ROUTES:
+        for driver in PROTOCOL_DRIVERS:
+            turns = [t for r in results if r.labels.get("study") == STUDY_ROUTES
+                     and r.labels.get("route") == route and r.labels.get("driver") == driver
+                     for t in (r.summary or {}).get("turns", [])]
+            if not turns:
+                continue
+            located = [t for t in turns if t.get("along_m") is not None]
+            body.append([route, driver, str(len(turns)),
+                         number(_median([abs(t["along_m"]) for t in located])),
+                         number(_median([abs(t["lateral_m"]) for t in located])),
+                         number(_median([abs(t["heading_error_deg"]) for t in turns]), 1),
+                         number(max(abs(t["heading_error_deg"]) for t in turns), 1)])
+    if not body:
+        return []
+    return ["## Turns (§4.1, Fig. 23)", "",
+            "At every route node a run passed: where the robot was when its heading had "
+            "turned half the node's angle (along the approach and lateral, relative to the "
+            "node), and its heading error against the outgoing road 5 m past the node. The "
+            "paper plots the turn locations only (Fig. 23).", "",
+            table(["route", "driver", "nodes", "|along| median m", "|lateral| median m",
+                   "|heading error| median deg", "max deg"], body), ""]
+
+
 FIGURES = (
     ("fig18_localization.png", figs.fig18_localization, "Fig. 18 (§4.1)"),
     ("fig21_lateral_shift.png", figs.fig21_lateral_shift, "Fig. 21 (§4.1)"),
@@ -322,7 +348,7 @@ def write_report(out: str | Path, results: list[RunResult], meta: ReportMeta) ->
     write_runs_csv(out / "runs.csv", rows)
     lines = _runs_section(results, rows, meta)
     lines += _table1(rows) + _metric_tables(rows) + _goal_failures(rows) + _tests(rows)
-    lines += _lateral(results) + _collisions(results) + _crowd(rows)
+    lines += _lateral(results) + _turns(results) + _collisions(results) + _crowd(rows)
     lines += write_figures(out, results)
     path = out / "report.md"
     path.write_text("\n".join(lines).rstrip() + "\n")

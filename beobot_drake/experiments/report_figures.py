@@ -192,7 +192,7 @@ def fig23_turns(path: Path, results: list[RunResult]) -> Path | None:
         return None
     fig, ax = plt.subplots(figsize=(5, 5))
     ax.add_patch(plt.Circle((0, 0), 0.5, color="0.5", alpha=0.5))
-    ax.annotate("", xy=(0, -0.6), xytext=(0, -6), arrowprops={"arrowstyle": "->", "lw": 2})
+    ax.annotate("", xy=(0, -0.6), xytext=(0, -2.5), arrowprops={"arrowstyle": "->", "lw": 2})
     for kind, pts in dots.items():
         if pts:
             xs, ys = zip(*pts, strict=True)
@@ -200,7 +200,10 @@ def fig23_turns(path: Path, results: list[RunResult]) -> Path | None:
                        edgecolors="k", s=30)
     ax.set_xlabel("lateral offset at the turn (m, left +)")
     ax.set_ylabel("along the approach (m, past the centre +)")
-    ax.set_aspect("equal", adjustable="datalim")
+    reach = max([3.0] + [abs(v) + 0.5 for pts in dots.values() for xy in pts for v in xy])
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
+    ax.set_aspect("equal")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, path, "Turn locations relative to the intersection (cf. Fig. 23, §4.1)")
