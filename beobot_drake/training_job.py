@@ -11,6 +11,7 @@ is cached by ``vision_artifacts.artifacts_key``; ``simulate`` calls
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -23,6 +24,7 @@ from beobot_drake.perception.training_frames import render_route_frames, route_p
 from beobot_drake.vision_artifacts import (
     VisionArtifacts,
     artifacts_dir,
+    build_once,
     load_artifacts,
     save_artifacts,
 )
@@ -31,14 +33,27 @@ from beobot_drake.world.loaded_world import LoadedWorld
 
 def ensure_artifacts(scenario: Scenario, world: LoadedWorld, *,
                      progress: bool = True) -> VisionArtifacts:
-    """The cached artifacts for ``scenario``, training them first if needed."""
-    cached = load_artifacts(artifacts_dir(scenario, world))
-    return cached if cached is not None else train_artifacts(scenario, world, progress=progress)
+    """The cached artifacts for ``scenario``, training them first if needed.
+
+    Processes asking for the same artifacts at once train them once: the others
+    wait for the training and load its result (``vision_artifacts.build_once``).
+    """
+    return build_once(artifacts_dir(scenario, world), load_artifacts,
+                      lambda staging: _train_into(staging, scenario, world, progress=progress))
 
 
 def train_artifacts(scenario: Scenario, world: LoadedWorld, *,
                     progress: bool = True) -> VisionArtifacts:
-    """Drive every training route, train the classifier and build the landmark database."""
+    """Train anew and replace the cached artifacts (``beobot train --force``)."""
+    return build_once(artifacts_dir(scenario, world), load_artifacts,
+                      lambda staging: _train_into(staging, scenario, world, progress=progress),
+                      rebuild=True)
+
+
+def _train_into(directory: Path, scenario: Scenario, world: LoadedWorld, *,
+                progress: bool) -> VisionArtifacts:
+    """Drive every training route, train the classifier and build the landmark database,
+    and save them in ``directory``."""
     cfg = scenario.localization
     tr = cfg.training
     start = time.perf_counter()
@@ -66,4 +81,4 @@ def train_artifacts(scenario: Scenario, world: LoadedWorld, *,
     manifest = {"routes": list(tr.routes), "frames": len(labels), "landmarks": len(landmarks),
                 "segments": list(classifier.segment_ids), "lighting": tr.lighting,
                 "spacing_m": tr.spacing_m, "train_wall_s": round(time.perf_counter() - start, 1)}
-    return save_artifacts(artifacts_dir(scenario, world), classifier, landmarks, manifest)
+    return save_artifacts(directory, classifier, landmarks, manifest)
