@@ -17,10 +17,12 @@ from benchmarks import (
     bench_landmarks,
     bench_localization,
     bench_planner,
+    bench_replay,
     bench_road,
     bench_sensors,
     bench_station,
     bench_timed,
+    bench_world,
 )
 
 
@@ -38,6 +40,7 @@ def main() -> None:
                      ("road", bench_road.run), ("features", bench_features.run),
                      ("landmarks", bench_landmarks.run),
                      ("localization", bench_localization.run),
+                     ("world", bench_world.run), ("replay", bench_replay.run),
                      ("autonomous", lambda: bench_autonomous.run(args.sim_seconds))):
         print(f"bench {name} ...", flush=True)
         results[name] = fn()

@@ -14,16 +14,15 @@ import pytest
 from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop
 from beobot_drake.simulate_job import make_simulator
-from beobot_drake.world.loaded_world import load_world
 from beobot_drake.world.topological_map import wrap_angle
 
 BASE = ["driver=autonomous", "oracles=[road,location]", "station.camera.enabled=false",
         "route=ATHL", "crowd_model.density_per_m=1e-9", "crowd_model.vehicle_pool_size=0"]
 
 
-def _loop(extra: list[str]):
+def _loop(world, extra: list[str]):
     scenario = load_scenario(None, BASE + extra)
-    loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
+    loop = BuildClosedLoop(scenario, world)
     return scenario, loop, make_simulator(loop, scenario)
 
 
@@ -37,9 +36,9 @@ def _collisions(loop) -> tuple[int, int]:
     return log.count(robot_at_fault=True), log.count(robot_at_fault=False)
 
 
-def test_passes_a_pedestrian_walking_toward_it() -> None:
+def test_passes_a_pedestrian_walking_toward_it(world) -> None:
     start = 20.0
-    _, loop, sim = _loop([f"start_offset_m={start}"])
+    _, loop, sim = _loop(world, [f"start_offset_m={start}"])
     crowd = loop.station_system.GetSubsystemByName("crowd")
     ctx = crowd.GetMyMutableContextFromRoot(sim.get_mutable_context())
     (x, y), h = loop.route.point_at(start + 12.0)
@@ -62,10 +61,10 @@ def test_passes_a_pedestrian_walking_toward_it() -> None:
     assert gaps[-1] > 5.0
 
 
-def test_turns_at_an_intersection() -> None:
-    route = load_world("models/campus/campus.yaml").route("ATHL")
+def test_turns_at_an_intersection(world) -> None:
+    route = world.route("ATHL")
     turn = next(i for i in route.intersections if abs(i.turn_angle) > math.radians(45))
-    _, loop, sim = _loop([f"start_offset_m={turn.s - 8.0}"])
+    _, loop, sim = _loop(world, [f"start_offset_m={turn.s - 8.0}"])
     sim.AdvanceTo(25.0)
     truth = _truth(loop, sim)
     s, lateral, _, _ = loop.route.project([truth.x, truth.y])
@@ -78,9 +77,9 @@ def test_turns_at_an_intersection() -> None:
     assert _collisions(loop) == (0, 0)
 
 
-def test_stops_at_the_finish() -> None:
-    route = load_world("models/campus/campus.yaml").route("ATHL")
-    _, loop, sim = _loop([f"start_offset_m={route.length - 10.0}"])
+def test_stops_at_the_finish(world) -> None:
+    route = world.route("ATHL")
+    _, loop, sim = _loop(world, [f"start_offset_m={route.length - 10.0}"])
     sim.AdvanceTo(25.0)
     truth = _truth(loop, sim)
     s, _ = loop.progress(sim.get_context())

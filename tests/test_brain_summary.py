@@ -11,52 +11,55 @@ from beobot_drake.analysis.localization_metrics import (
     write_landmark_matches,
 )
 from beobot_drake.localization.observations import LandmarkMatch, match_arc_length
-from beobot_drake.world.loaded_world import load_world
-
-WORLD = load_world("models/campus/campus.yaml")
-ROUTE = WORLD.route("ATHL")
+from beobot_drake.world.topological_map import Route
 
 
-def _drive(seconds: float, speed: float = 0.8) -> np.ndarray:
+@pytest.fixture(scope="module")
+def route(world) -> Route:
+    return world.route("ATHL")
+
+
+def _drive(route: Route, seconds: float, speed: float = 0.8) -> np.ndarray:
     """Ground-truth rows [t, x, y] of a drive along the route centre."""
     t = np.arange(0.0, seconds, 1.0 / 30.0)
-    xy, _ = ROUTE.point_at(speed * t)
+    xy, _ = route.point_at(speed * t)
     return np.c_[t, xy]
 
 
-def _match(s_recorded: float, offset: float, stamp: float = 0.0, lm: int = 1) -> LandmarkMatch:
-    (x, y), _ = ROUTE.point_at(s_recorded)
-    seg = ROUTE.segments[int(ROUTE.segment_at(s_recorded)[0])]
+def _match(route: Route, s_recorded: float, offset: float, stamp: float = 0.0,
+           lm: int = 1) -> LandmarkMatch:
+    (x, y), _ = route.point_at(s_recorded)
+    seg = route.segments[int(route.segment_at(s_recorded)[0])]
     return LandmarkMatch(stamp, lm, seg, float(x), float(y), offset, 0.9)
 
 
-def test_match_location_is_the_recording_spot_plus_the_offset() -> None:
-    assert match_arc_length(ROUTE, _match(40.0, 2.5)) == pytest.approx(42.5, abs=1e-6)
+def test_match_location_is_the_recording_spot_plus_the_offset(route) -> None:
+    assert match_arc_length(route, _match(route, 40.0, 2.5)) == pytest.approx(42.5, abs=1e-6)
     off_route = LandmarkMatch(0.0, 3, "LIBR_1", 0.0, 0.0, 0.0, 0.9)
-    assert match_arc_length(ROUTE, off_route) is None
+    assert match_arc_length(route, off_route) is None
 
 
-def test_landmark_match_errors_against_the_truth_at_arrival() -> None:
-    gt = _drive(60.0)
+def test_landmark_match_errors_against_the_truth_at_arrival(world, route) -> None:
+    gt = _drive(route, 60.0)
     # At t = 20 s the robot is at s = 16 m: one good match (0.3 m), one look-alike
     # that puts it 6 m behind, and one off the route (left out).
-    matches = [(20.0, _match(14.0, 2.3, stamp=17.0)), (30.0, _match(16.0, 2.0, lm=2)),
+    matches = [(20.0, _match(route, 14.0, 2.3, stamp=17.0)), (30.0, _match(route, 16.0, 2.0, lm=2)),
                (40.0, LandmarkMatch(37.0, 3, "LIBR_1", 0.0, 0.0, 0.0, 0.9))]
-    err = landmark_match_errors(ROUTE, matches, gt)
+    err = landmark_match_errors(route, matches, gt)
     np.testing.assert_allclose(err, [0.3, 6.0], atol=1e-6)
     rows = [(t, 0.8 * t, True, "road", False, False, "path") for t in gt[:, 0]]
-    summary = brain_summary(rows, gt, WORLD.topo, ROUTE, matches)
+    summary = brain_summary(rows, gt, world.topo, route, matches)
     assert summary["landmark_matches"] == 2 and summary["landmark_match_outliers"] == 1
     assert summary["landmark_match_error_median_m"] == pytest.approx(3.15, abs=1e-6)
-    assert "landmark_matches" not in brain_summary(rows, gt, WORLD.topo, ROUTE)
+    assert "landmark_matches" not in brain_summary(rows, gt, world.topo, route)
 
 
-def test_landmark_matches_csv_has_one_row_per_match_on_the_route(tmp_path) -> None:
-    gt = _drive(60.0)
-    matches = [(20.0, _match(14.0, 2.3, stamp=17.0)), (30.0, _match(16.0, 2.0, lm=2)),
+def test_landmark_matches_csv_has_one_row_per_match_on_the_route(route, tmp_path) -> None:
+    gt = _drive(route, 60.0)
+    matches = [(20.0, _match(route, 14.0, 2.3, stamp=17.0)), (30.0, _match(route, 16.0, 2.0, lm=2)),
                (40.0, LandmarkMatch(37.0, 3, "LIBR_1", 0.0, 0.0, 0.0, 0.9))]
     path = tmp_path / "landmark_matches.csv"
-    write_landmark_matches(path, ROUTE, matches, gt)
+    write_landmark_matches(path, route, matches, gt)
     rows = list(csv.DictReader(open(path)))
     assert [r["landmark_id"] for r in rows] == ["1", "2"]
     assert float(rows[1]["error_m"]) == pytest.approx(6.0, abs=1e-3)

@@ -2,7 +2,6 @@
 
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,8 +27,8 @@ LRF_Z = 0.60
 
 
 @pytest.fixture(scope="module")
-def campus():
-    return load_campus(CAMPUS_DIR / "campus.yaml")
+def campus(world):
+    return world.campus
 
 
 @pytest.fixture(scope="module")
@@ -221,17 +220,6 @@ def test_footprint_index_equals_brute_force(campus, index):
     assert found > 1000
 
 
-def test_footprint_query_is_fast(campus, index):
-    route = campus.topo.route("LIBR")
-    pts, _ = route.point_at(np.linspace(0, route.length, 200))
-    times = []
-    for x, y in pts:
-        t = time.perf_counter()
-        index.query(x, y, 30.0, LRF_Z)
-        times.append(time.perf_counter() - t)
-    assert np.median(times) < 0.3e-3, np.median(times)
-
-
 def test_lrf_plane_sees_trunks_and_racks_not_bench_seats(campus, index):
     boxes, circles = campus.footprint_arrays()
     bench = next(o for o in campus.obstacles if o.kind == "bench" and o.params["back_h"] == 0)
@@ -416,12 +404,8 @@ def test_render_campus_from_a_road(campus, scene, index):
     pose = RigidTransform(RotationMatrix.MakeZRotation(heading)
                           @ RotationMatrix(RollPitchYaw(-math.pi / 2, 0.0, -math.pi / 2)),
                           [xy[0], xy[1], 1.17])
-    query.RenderColorImage(camera, sg.world_frame_id(), pose)
-    t = time.perf_counter()
-    for _ in range(10):
-        image = query.RenderColorImage(camera, sg.world_frame_id(), pose)
-    ms = (time.perf_counter() - t) / 10 * 1e3
-    print(f"campus render 320x240 color: {ms:.1f} ms/frame")
+    # Its speed is a benchmark's (benchmarks/bench_sensors.py, the camera in bench_station.py).
+    image = query.RenderColorImage(camera, sg.world_frame_id(), pose)
     rgb = np.array(image.data)[:, :, :3].astype(float)
     assert rgb.std() > 20.0
     road_r, road_c = _pixel(fx, 10.0, 0.0)
@@ -429,4 +413,3 @@ def test_render_campus_from_a_road(campus, scene, index):
     road = rgb[road_r - 2:road_r + 3, road_c - 3:road_c + 4].reshape(-1, 3).mean(0)
     flank = rgb[flank_r - 2:flank_r + 3, flank_c - 2:flank_c + 3].reshape(-1, 3).mean(0)
     assert np.linalg.norm(road - flank) > 25.0, (road, flank)
-    assert ms < 100.0

@@ -7,22 +7,21 @@ from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop
 from beobot_drake.diagrams.sim_station import STATION_PORTS
 from beobot_drake.simulate_job import make_simulator, run_loop
-from beobot_drake.world.loaded_world import load_world
 
 # These tests exercise the station and the manual driver alone.
 STATION_ONLY = "manual_driver.localize=false"
 
 
-def _run(overlays, progress=False):
+def _run(world, overlays, progress=False):
     scenario = load_scenario(None, [*overlays, STATION_ONLY])
-    loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
+    loop = BuildClosedLoop(scenario, world)
     facts = run_loop(loop, scenario, progress)
     return scenario, loop, facts
 
 
 @pytest.fixture(scope="module")
-def athl_run():
-    return _run(["route=ATHL", "crowd=high", "duration=8", "random_seed=4"])
+def athl_run(world):
+    return _run(world, ["route=ATHL", "crowd=high", "duration=8", "random_seed=4"])
 
 
 def test_station_exports_the_port_contract(athl_run):
@@ -67,9 +66,9 @@ def test_robot_drives_along_the_route_without_collisions(athl_run):
     assert loop.station.collision_log.count(robot_at_fault=True) == 0
 
 
-def test_camera_frames_show_road_and_sky():
+def test_camera_frames_show_road_and_sky(world):
     scenario = load_scenario(None, ["route=PROF", "duration=1", STATION_ONLY])
-    loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
+    loop = BuildClosedLoop(scenario, world)
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(0.5)
     st = loop.station_system
@@ -82,11 +81,11 @@ def test_camera_frames_show_road_and_sky():
     assert img.rgb.std() > 20
 
 
-def _final_outputs(seed):
+def _final_outputs(world, seed):
     scenario = load_scenario(None, ["route=LIBR", "crowd=high", f"random_seed={seed}",
                                     "station.camera.enabled=false", "duration=3",
                                     STATION_ONLY])
-    loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
+    loop = BuildClosedLoop(scenario, world)
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(3.0)
     st = loop.station_system
@@ -97,8 +96,8 @@ def _final_outputs(seed):
             st.GetOutputPort("imu").Eval(ctx).heading)
 
 
-def test_same_seed_same_run_and_other_seed_differs():
-    a, b, c = (_final_outputs(seed) for seed in (5, 5, 6))
+def test_same_seed_same_run_and_other_seed_differs(world):
+    a, b, c = (_final_outputs(world, seed) for seed in (5, 5, 6))
     for x, y in zip(a, b, strict=True):
         assert np.array_equal(x, y, equal_nan=True)  # LRF dropouts read NaN (REP-117)
     assert not np.array_equal(a[2], c[2])  # other people
@@ -106,12 +105,11 @@ def test_same_seed_same_run_and_other_seed_differs():
     assert a[3] != c[3]  # other IMU noise
 
 
-def test_stops_at_the_finish():
-    scenario = load_scenario(None, ["route=ATHL", "station.camera.enabled=false"])
-    route = load_world(scenario.world.campus).route("ATHL")
+def test_stops_at_the_finish(world):
+    route = world.route("ATHL")
     scenario = load_scenario(None, ["route=ATHL", "station.camera.enabled=false",
                                     f"start_offset_m={route.length - 6.0}"])
-    loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
+    loop = BuildClosedLoop(scenario, world)
     facts = run_loop(loop, scenario, progress=False)
     assert facts["stop_reason"] == "finished"
     log = loop.station.ground_truth_log.array()

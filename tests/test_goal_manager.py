@@ -7,13 +7,12 @@ import pytest
 from beobot_drake.messages import LocationEstimate, Odometry, RoadEstimate
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.goal_manager import GoalManager, GoalState
-from beobot_drake.world.loaded_world import load_world
 from beobot_drake.world.topological_map import wrap_angle
 
 
 @pytest.fixture(scope="module")
-def route():
-    return load_world("models/campus/campus.yaml").route("ATHL")
+def route(world):
+    return world.route("ATHL")
 
 
 def _loc(route, s):
@@ -126,12 +125,12 @@ def test_stale_road_estimate_after_turn_is_ignored(route) -> None:
     assert goal.mode == "route" and goal.map_heading == pytest.approx(h)
 
 
-def test_a_road_estimate_that_misses_a_small_bend_is_not_followed() -> None:
+def test_a_road_estimate_that_misses_a_small_bend_is_not_followed(world) -> None:
     # PROF bends by -15 deg at s = 405 m (below min_turn_rad, so no turn). Past
     # the bend a road estimate still on the old direction (a plaza's paving, as
     # in the high-crowd PROF run) would lead the robot off the road: the map's
     # direction is followed instead. Road estimates that agree are followed.
-    prof = load_world("models/campus/campus.yaml").route("PROF")
+    prof = world.route("PROF")
     h_old, h_new = prof.point_at(400.0)[1], prof.point_at(410.0)[1]
     assert abs(math.degrees(wrap_angle(h_new - h_old))) == pytest.approx(15.0, abs=1.0)
     gm = GoalManager(prof, GoalManagerConfig())

@@ -40,7 +40,6 @@ from beobot_drake.hardware.safety_messages import STATE_OK, STATE_STALE, Watchdo
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import MotorCommand
 from beobot_drake.simulate_job import make_simulator
-from beobot_drake.world.loaded_world import load_world
 
 OVERLAYS = ["driver=autonomous", "station.camera.enabled=false", "route=ATHL", "crowd=low",
             "random_seed=2"]
@@ -88,9 +87,8 @@ class Session:
 
 
 @pytest.fixture(scope="module")
-def live(tmp_path_factory) -> Session:
+def live(world, tmp_path_factory) -> Session:
     scenario = load_scenario(None, OVERLAYS)
-    world = load_world(scenario.world.campus)
     ch = scenario.hardware.channels
     driver_bus, station_bus = DrakeLcm("memq://"), DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, driver_bus)

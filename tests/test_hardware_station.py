@@ -31,7 +31,6 @@ from beobot_drake.hardware.safety_messages import STATE_ESTOP, STATE_OK, STATE_S
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import EncoderReading, ImuReading, LaserScan, MotorCommand
-from beobot_drake.world.loaded_world import load_world
 
 NO_CAMERA = ["station.camera.enabled=false"]
 SIM_ONLY = {"ground_truth", "robot_state", "crowd", "collision_counts"}
@@ -52,9 +51,8 @@ def _ports(diagram) -> dict[str, tuple]:
 
 
 @pytest.fixture(scope="module")
-def sim_station():
+def sim_station(world):
     scenario = load_scenario(None, NO_CAMERA)
-    world = load_world("models/campus/campus.yaml")
     return scenario, MakeStation(scenario, world, hardware=False, trace=None)
 
 

@@ -111,13 +111,28 @@ def test_boxed_in_robot_spins_360_degrees_after_being_stuck():
     assert spin * 0.05 * CFG.spin_rate == pytest.approx(2 * math.pi, abs=0.05)
 
 
-def test_progress_resets_the_stuck_timer():
-    planner, state = PathPlanner(CFG), PlannerState()
-    for k in range(100):  # blocked for 5 s but creeping 0.1 m per second
+def _boxed_in_modes(seconds: float, creep_mps: float) -> tuple[list[str], PlannerState]:
+    """The planner's mode per 20 Hz frame while boxed in and creeping at ``creep_mps``."""
+    planner, state, modes = PathPlanner(CFG), PlannerState(), []
+    for k in range(round(seconds / 0.05)):
         _, state, debug = planner.plan(local_map(boxed_in(), stamp=0.05 * k), goal(),
-                                       odom(0.05 * k, distance=0.005 * k), state)
-        assert debug.mode == "no_path_straight" or (k * 0.05 > CFG.stuck_time_s
-                                                    and 0.005 * k > 0.15)
+                                       odom(0.05 * k, distance=creep_mps * 0.05 * k), state)
+        modes.append(debug.mode)
+    return modes, state
+
+
+def test_progress_resets_the_stuck_timer():
+    # Blocked for 2 s longer than stuck_time_s, but creeping at 0.1 m/s: the
+    # stuck_progress_m (0.15 m) of progress is made every 1.5 s, so the timer
+    # restarts before it runs out and the robot never spins.
+    seconds = CFG.stuck_time_s + 2.0
+    creeping, state = _boxed_in_modes(seconds, creep_mps=0.1)
+    assert set(creeping) == {"no_path_straight"}
+    last_frame = seconds - 0.05
+    assert last_frame - state.progress_t < CFG.stuck_progress_m / 0.1 + 1e-9  # reset lately
+    # The same blockage without the progress is stuck: it spins once the timer runs out.
+    standing, _ = _boxed_in_modes(seconds, creep_mps=0.0)
+    assert standing.index("spin") * 0.05 == pytest.approx(CFG.stuck_time_s, abs=0.06)
 
 
 def test_previous_path_follows_the_robot_across_grid_shifts():

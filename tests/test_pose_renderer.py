@@ -4,16 +4,15 @@ import numpy as np
 import pytest
 
 from beobot_drake.diagrams.pose_renderer import PoseRenderer
-from beobot_drake.world.loaded_world import load_world
 
 
 @pytest.fixture(scope="module")
-def renderer() -> PoseRenderer:
-    return PoseRenderer(load_world("models/campus/campus.yaml"), lighting="cloudy")
+def renderer(world) -> PoseRenderer:
+    return PoseRenderer(world, lighting="cloudy")
 
 
-def test_same_pose_same_frame_and_road_below_horizon(renderer: PoseRenderer) -> None:
-    route = load_world("models/campus/campus.yaml").route("ATHL")
+def test_same_pose_same_frame_and_road_below_horizon(renderer: PoseRenderer, world) -> None:
+    route = world.route("ATHL")
     (x, y), h = route.point_at(15.0)
     a = renderer.render(float(x), float(y), h)
     b = renderer.render(float(x), float(y), h)
@@ -24,8 +23,8 @@ def test_same_pose_same_frame_and_road_below_horizon(renderer: PoseRenderer) -> 
     assert patch.std(axis=2).mean() < 12.0
 
 
-def test_turning_changes_the_view(renderer: PoseRenderer) -> None:
-    route = load_world("models/campus/campus.yaml").route("ATHL")
+def test_turning_changes_the_view(renderer: PoseRenderer, world) -> None:
+    route = world.route("ATHL")
     (x, y), h = route.point_at(15.0)
     a = renderer.render(float(x), float(y), h).astype(float)
     b = renderer.render(float(x), float(y), h + np.pi / 2).astype(float)

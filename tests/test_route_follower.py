@@ -5,12 +5,11 @@ import pytest
 
 from beobot_drake.config import ManualDriverConfig
 from beobot_drake.driver.route_follower import RouteFollower
-from beobot_drake.world.loaded_world import load_world
 
 
 @pytest.fixture(scope="module")
-def route():
-    return load_world("models/campus/campus.yaml").route("ATHL")
+def route(world):
+    return world.route("ATHL")
 
 
 def _at(route, s, lateral=0.0):

@@ -18,17 +18,11 @@ from beobot_drake.perception.segment_classifier import (
     train,
 )
 from beobot_drake.perception.training_frames import render_route_frames, route_poses
-from beobot_drake.world.loaded_world import load_world
 
 ROUTES = ("LIBR", "PROF", "ATHL")
 # The crowd walks for spacing / speed between frames; a fast virtual drive keeps the
 # crowd simulation (about 30 ms per simulated second) out of the test's budget.
 FAST_DRIVE = 10.0
-
-
-@pytest.fixture(scope="module")
-def world():
-    return load_world("models/campus/campus.yaml")
 
 
 def gists_along_routes(world, spacing, offset, lighting, seed):

@@ -1,7 +1,6 @@
 """Topological map (§3.1): route lengths, segments, projections, turns, graph distance, errors."""
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,13 +14,12 @@ from beobot_drake.world.topological_map import (
     wrap_angle,
 )
 
-MAP = Path(__file__).resolve().parents[1] / "models" / "campus" / "topological_map.yaml"
 PAPER_LENGTHS = {"LIBR": 511.25, "PROF": 615.48, "ATHL": 401.16}
 
 
 @pytest.fixture(scope="module")
-def topo():
-    return load_topological_map(MAP)
+def topo(world):
+    return world.topo
 
 
 def _interior_safe_s(route, rng, n, clearance=6.0):
@@ -159,16 +157,16 @@ def test_road_polylines_cover_every_edge(topo):
     assert len(lines) < len(topo.edges)
 
 
-def test_queries_are_fast(topo):
+def test_localization_queries_agree(topo):
+    # The queries MCL and the evaluation make at 30 Hz (their speed is measured in
+    # benchmarks/bench_world.py): a route point projects back to its arc length, on
+    # the centre line, and along a straight stretch the graph distance is the arc.
     route = topo.route("PROF")
     xy = np.array(route.point_at(123.0)[0])
-    t = time.perf_counter()
-    for _ in range(300):
-        route.project(xy)
-        route.point_at(123.0)
-        topo.graph_distance(route, 100.0, 140.0)
-    per_call = (time.perf_counter() - t) / 300
-    assert per_call < 1e-3, per_call
+    s, lateral, k, _ = route.project(xy)
+    assert s == pytest.approx(123.0, abs=1e-6) and abs(lateral) < 1e-6
+    assert k == route.segment_at(123.0)[0]
+    assert topo.graph_distance(route, 100.0, 140.0) == pytest.approx(40.0, abs=1e-6)
 
 
 def test_wrap_angle():

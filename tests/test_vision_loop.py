@@ -13,17 +13,15 @@ from beobot_drake.diagrams.closed_loop import BuildClosedLoop
 from beobot_drake.simulate_job import _summary, run_loop
 from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.vision_artifacts import artifacts_dir
-from beobot_drake.world.loaded_world import load_world
 
 VISION_RUN = ["driver=autonomous", "route=ATHL", "duration=30", "random_seed=3",
               "localization.training.routes=[ATHL]", "localization.training.spacing_m=1.0"]
 
 
 @pytest.fixture(scope="module")
-def vision_run(tmp_path_factory):
+def vision_run(world, tmp_path_factory):
     cache = tmp_path_factory.mktemp("artifacts")
     scenario = load_scenario(None, VISION_RUN + [f"localization.training.cache_dir={cache}"])
-    world = load_world(scenario.world.campus)
     artifacts = ensure_artifacts(scenario, world, progress=False)
     loop = BuildClosedLoop(scenario, world, artifacts=artifacts)
     facts = run_loop(loop, scenario, progress=False)
