@@ -145,10 +145,9 @@ def test_collisions_listed_with_speed_and_the_fast_count(report):
 
 def test_goals_and_crowd_tables(report):
     _, text, _ = report
-    # lateral median 0.5 m goal: seed 2 runs have 0.5 (kept), none above -> seed 2 passes;
-    # loc median <= 0.5: only ATHL low runs (0.35, 0.40) pass, 10 of 12 miss it
+    # loc median <= 0.5: only the ATHL low runs (0.35, 0.40) pass, 10 of 12 miss it
     goal_rows = [line for line in text.splitlines() if line.startswith("| localization median")]
-    assert goal_rows and goal_rows[0].split("|")[2].strip() == "10"
+    assert goal_rows and [c.strip() for c in goal_rows[0].split("|")[2:4]] == ["12", "10"]
     clearance = ci_cell(median_ci([0.5, 0.6]))
     assert f"| ATHL | low | autonomous | {clearance} |" in text
 
@@ -174,6 +173,16 @@ def test_sweep_report_table_and_figures(tmp_path):
     assert ci_cell(median_ci([51.0, 52.0, 53.0]), 3).startswith("52.000 [")
     assert f"| 0.1 | {ci_cell(median_ci([0.69, 0.68, 0.67]))} |" in text
     assert ci_cell(median_ci([51.0, 52.0, 53.0]), 3) in text
+
+
+def test_finished_does_not_apply_to_runs_stopped_at_their_duration(tmp_path):
+    runs = [_route_run("ATHL", "low", s) for s in (1, 2)]
+    runs[0].summary["finished"], runs[0].summary["stop_reason"] = False, "duration"
+    runs[1].summary["finished"], runs[1].summary["stop_reason"] = False, "timeout"
+    text = write_report(tmp_path, runs, ReportMeta("t")).read_text()
+    row = [line for line in text.splitlines() if line.startswith("| finished |")][0]
+    assert [c.strip() for c in row.split("|")[2:4]] == ["1", "1"]
+    assert "ATHL low autonomous s2 (False)" in row
 
 
 def test_turn_table_by_hand(report):

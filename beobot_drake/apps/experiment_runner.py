@@ -19,7 +19,7 @@ import yaml
 from tqdm import tqdm
 
 from beobot_drake.apps.executors import check_executor, run_tasks
-from beobot_drake.config import load_scenario
+from beobot_drake.config import Scenario, load_scenario
 from beobot_drake.experiments.run_cache import (
     is_done,
     read_summary,
@@ -59,16 +59,38 @@ def project_version() -> str:
 
 
 def resolve(spec: TaskSpec, out: Path, scenario_file: str | None,
-            version: str) -> RunTask:
-    """The ``RunTask`` of ``spec``: its scenario after overlays, key and absolute folder.
-
-    Raises ``ScenarioError`` (naming the key and value) for a bad overlay.
+            version: str) -> tuple[RunTask, Scenario]:
+    """The ``RunTask`` of ``spec`` (its scenario after overlays, key and absolute folder)
+    and the scenario. Raises ``ScenarioError`` (naming the key and value) for a bad overlay.
     """
     scenario = load_scenario(scenario_file, list(spec.overlays))
     data = dataclasses.asdict(scenario)
     key = task_key(data, spec.seed, version)
     return RunTask(key=key, run_dir=str(run_dir(out, key).resolve()),
-                   scenario_yaml=yaml.safe_dump(data, sort_keys=True), seed=spec.seed)
+                   scenario_yaml=yaml.safe_dump(data, sort_keys=True), seed=spec.seed), scenario
+
+
+def train_first(scenarios: list[Scenario], progress: bool) -> None:
+    """Train the vision artifacts the runs need here, once each, before any worker starts.
+
+    Workers would train them too (``training_job.ensure_artifacts`` trains once
+    per cache however many processes ask), but here the training has a progress
+    bar and a failure stops the command before it queues runs that cannot work.
+    """
+    from beobot_drake.simulate_job import needs_artifacts
+    from beobot_drake.training_job import ensure_artifacts
+    from beobot_drake.vision_artifacts import artifacts_dir
+    from beobot_drake.world.loaded_world import load_world
+
+    seen: set[Path] = set()
+    for scenario in scenarios:
+        if not needs_artifacts(scenario):
+            continue
+        world = load_world(scenario.world.campus)
+        folder = artifacts_dir(scenario, world)
+        if folder not in seen and not folder.is_dir():
+            ensure_artifacts(scenario, world, progress=progress)
+        seen.add(folder)
 
 
 def _cached(task: RunTask) -> TaskOutcome:
@@ -87,18 +109,21 @@ def run_experiment(specs: list[TaskSpec], out: str | Path, options: ExecutorOpti
     out = Path(out)
     workers = check_executor(options.executor, options.workers, options.scheduler)
     version = project_version()
-    resolved = [resolve(s, out, scenario_file, version) for s in specs]  # all errors first
-    unique: dict[str, tuple[TaskSpec, RunTask]] = {}
-    for spec, task in zip(specs, resolved, strict=True):
-        unique.setdefault(task.key, (spec, task))
+    pairs = [resolve(s, out, scenario_file, version) for s in specs]  # all errors first
+    resolved = [task for task, _ in pairs]
+    unique: dict[str, tuple[TaskSpec, RunTask, Scenario]] = {}
+    for spec, (task, scenario) in zip(specs, pairs, strict=True):
+        unique.setdefault(task.key, (spec, task, scenario))
     outcomes: dict[str, TaskOutcome] = {}
     todo: list[RunTask] = []
-    for spec, task in unique.values():
+    for spec, task, _ in unique.values():
         if is_done(task.run_dir):
             outcomes[task.key] = _cached(task)
         else:
             write_task(task.run_dir, task.key, spec, task.scenario_yaml)
             todo.append(task)
+    train_first([sc for _, task, sc in unique.values() if task.key not in outcomes],
+                options.progress)
     bar = tqdm(total=len(unique), initial=len(outcomes), desc=desc, unit="run",
                disable=not options.progress, dynamic_ncols=True)
     counts = {"done": len(outcomes), "failed": 0}

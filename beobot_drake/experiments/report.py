@@ -62,10 +62,17 @@ class ReportMeta:
     executor: str = ""
 
 
+def _applies(row: dict, metric: str) -> bool:
+    """``finished`` means nothing for a run stopped at its ``duration`` (the quick protocol)."""
+    return not (metric == "finished" and row.get("stop_reason") == "duration")
+
+
 def _values(rows: list[dict], metric: str, **where) -> list[float]:
     out = []
     for r in rows:
         if r.get("status") == "failed" or any(r.get(k) != v for k, v in where.items()):
+            continue
+        if not _applies(r, metric):
             continue
         v = r.get(metric)
         if isinstance(v, bool):
@@ -165,18 +172,22 @@ def _meets(value: object, op: str, limit: object) -> bool:
 def _goal_failures(rows: list[dict]) -> list[str]:
     body = []
     for metric, op, limit, text in GOALS:
-        misses = []
+        misses, checked = [], 0
         for r in rows:
             if r.get("status") == "failed" or r.get("study") != STUDY_ROUTES:
                 continue
             v = r.get(metric)
-            if v is None or v == "":
+            if v is None or v == "" or not _applies(r, metric):
                 continue
+            checked += 1
             if not _meets(v, op, limit):
                 misses.append(f"{r['route']} {r['crowd']} {r['driver']} s{r['seed']} "
                               f"({v if isinstance(v, bool) else number(v)})")
-        body.append([text, str(len(misses)), "; ".join(misses) or "none"])
-    return ["## Goals (issue 12)", "", table(["goal", "runs missing it", "which"], body), ""]
+        body.append([text, str(checked), str(len(misses)), "; ".join(misses) or "none"])
+    return ["## Goals (issue 12)", "",
+            "Over the route runs that report the metric (`finished` only for runs not stopped "
+            "at a `duration`).", "",
+            table(["goal", "runs checked", "runs missing it", "which"], body), ""]
 
 
 def _tests(rows: list[dict]) -> list[str]:
