@@ -131,6 +131,8 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
             attach_pool(leaf_systems(loop.diagram), None)
         facts["executor"] = scenario.sim.executor
         facts["parallel_modules"] = parallel
+        facts["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        facts["worker_peak_rss_mb"] = loop.station.worker_peak_rss_mb()
         return facts
 
 
@@ -162,10 +164,11 @@ def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
                 break
     finally:
         bar.close()
-    wall = time.perf_counter() - start
-    cpu = _cpu_s() - cpu0 + loop.station.worker_cpu_s() - worker_cpu0
+    wall, main_cpu = time.perf_counter() - start, _cpu_s() - cpu0
+    cpu = main_cpu + loop.station.worker_cpu_s() - worker_cpu0
     return {"sim_time_s": t, "wall_time_s": wall, "rtf": t / max(wall, 1e-9),
-            "cpu_s": cpu, "cpu_s_per_sim_s": cpu / max(t, 1e-9), "stop_reason": reason}
+            "cpu_s": cpu, "main_cpu_s": main_cpu, "cpu_s_per_sim_s": cpu / max(t, 1e-9),
+            "stop_reason": reason}
 
 
 def _write_schedule(loop: ClosedLoop, path: Path) -> None:
@@ -209,7 +212,8 @@ def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) ->
         "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
         "rtf": facts["rtf"], "setup_wall_s": facts["setup_wall_s"],
         "cpu_s": facts["cpu_s"], "cpu_s_per_sim_s": facts["cpu_s_per_sim_s"],
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mb": facts["peak_rss_mb"],
+        "worker_peak_rss_mb": facts["worker_peak_rss_mb"],
         "executor": facts["executor"], "parallel_modules": facts["parallel_modules"],
         "waits": _waits(loop.trace),
         "distance_m": m.distance_m, "avg_speed_mps": m.avg_speed_mps,

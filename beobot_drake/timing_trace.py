@@ -29,6 +29,8 @@ class TraceRow:
     wall_s: float = 0.0
     # Wall seconds the simulator waited for this compute on a ComputePool worker.
     wait_s: float = 0.0
+    # CPU seconds of the thread that computed (reading inputs included); not in the CSV.
+    cpu_s: float = 0.0
     release_t: float | None = None
     inputs: dict[str, float] = field(default_factory=dict)
     sources: dict[str, float] = field(default_factory=dict)

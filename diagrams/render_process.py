@@ -130,6 +130,15 @@ class RenderProcess:
             return 0.0
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
+    def peak_rss_mb(self) -> float:
+        """The worker's peak resident memory so far (MiB; 0 once it has ended)."""
+        try:
+            with open(f"/proc/{self.pid}/status") as f:
+                kib = next(int(line.split()[1]) for line in f if line.startswith("VmHWM"))
+        except (OSError, StopIteration, TypeError):
+            return 0.0
+        return kib / 1024.0
+
     def close(self) -> None:
         """End the worker (idempotent): ask it to stop, then terminate it if it does not."""
         if self._closed:

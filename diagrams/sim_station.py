@@ -79,6 +79,9 @@ class SimStation:
         for worker in self.workers:
             worker.wait_ready()
 
+    def worker_peak_rss_mb(self) -> float:
+        return sum(w.peak_rss_mb() for w in self.workers)
+
     def worker_cpu_s(self) -> float:
         """CPU seconds the worker processes have used so far."""
         return sum(w.cpu_s() for w in self.workers)

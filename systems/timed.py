@@ -101,10 +101,13 @@ class _Pending:
 
     def settle(self) -> "_Pending":
         if not self._settled:
-            start = time.perf_counter()
-            value, memory, wall = self._future.result()  # re-raises the compute's error
-            self._row.wait_s += time.perf_counter() - start
+            if not self._future.done():  # the simulator waits: wall time only
+                start = time.perf_counter()
+                self._future.exception()
+                self._row.wait_s += time.perf_counter() - start
+            value, memory, wall, cpu = self._future.result()  # re-raises the compute's error
             self._row.wall_s += wall
+            self._row.cpu_s += cpu
             self._settled = True
             self.memory = memory
             self.value = self._finish(value, self._row)
@@ -322,10 +325,10 @@ class TimedModule(LeafSystem):
         return values, stamps, lineage
 
     def _timed_compute(self, t: float, values: dict, memory: object,
-                       rng: np.random.Generator | None) -> tuple[object, object, float]:
-        start = time.perf_counter()
+                       rng: np.random.Generator | None) -> tuple[object, object, float, float]:
+        start, cpu = time.perf_counter(), time.thread_time()
         value, memory = self.compute(t, values, memory, rng)
-        return value, memory, time.perf_counter() - start
+        return value, memory, time.perf_counter() - start, time.thread_time() - cpu
 
     def _finish(self, value: object, row: TraceRow) -> object:
         """The published form of a compute's ``value`` (None: nothing to release)."""
@@ -362,7 +365,7 @@ class TimedModule(LeafSystem):
             return EventStatus.Succeeded()
 
         # Wall time includes reading inputs: for the camera that may be the render.
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         values, row.inputs, lineage = self._read_inputs(context)
         memory = _settled_memory(state.get_abstract_state(self._mem).get_value())
         rng = np.random.default_rng((*self._seed, seq)) if self._needs_rng else None
@@ -376,12 +379,12 @@ class TimedModule(LeafSystem):
                        else lineage or {self.output_name: t})
         if self._pool is not None:
             future = self._pool.submit(self._timed_compute, t, values, memory, rng)
-            row.wall_s = time.perf_counter() - start
+            row.wall_s, row.cpu_s = time.perf_counter() - start, time.thread_time() - cpu
             result = pending = _Pending(future, row, self._finish)
             state.get_mutable_abstract_state(self._mem).set_value(pending)
         else:
             value, memory = self.compute(t, values, memory, rng)
-            row.wall_s = time.perf_counter() - start
+            row.wall_s, row.cpu_s = time.perf_counter() - start, time.thread_time() - cpu
             state.get_mutable_abstract_state(self._mem).set_value(memory)
             if lat.kind == "measured":
                 latency = row.wall_s * lat.scale

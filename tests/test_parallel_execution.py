@@ -21,6 +21,8 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from beobot_drake.analysis.timing import waits
+from beobot_drake.analysis.trace_io import load_trace
 from beobot_drake.config import Latency, Timing, load_scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop
 from beobot_drake.diagrams.render_process import RenderProcess
@@ -31,7 +33,7 @@ from beobot_drake.timing_trace import TimingTrace
 
 # Wall-clock facts of a run: they may differ, nothing else may.
 WALL_FIELDS = {"wall_time_s", "rtf", "setup_wall_s", "cpu_s", "cpu_s_per_sim_s",
-               "peak_rss_mb", "executor", "parallel_modules", "waits"}
+               "peak_rss_mb", "worker_peak_rss_mb", "executor", "parallel_modules", "waits"}
 
 
 class Counter(TimedModule):
@@ -98,7 +100,7 @@ def test_a_module_on_a_worker_gives_the_inline_trace(timing: Timing) -> None:
     assert any(s is not None for s in seen)
 
 
-def test_the_simulator_waits_for_a_slow_compute_and_records_the_wait() -> None:
+def test_the_simulator_waits_for_a_slow_compute_and_records_the_wait(tmp_path) -> None:
     timing = Timing(period=0.05, latency=Latency(mean=0.03))
     inline_rows, _, _ = _run_counter(timing, None, 0.0)
     with ComputePool(1) as pool:
@@ -107,6 +109,12 @@ def test_the_simulator_waits_for_a_slow_compute_and_records_the_wait() -> None:
     waited = [r.wait_s for r in trace.rows if r.module == "counter"]
     # Each 20 ms compute is collected almost at once: the sim outruns wall time.
     assert sum(waited) > 0.2
+    path = tmp_path / "trace.csv"
+    trace.write_csv(path)
+    report = waits(load_trace(path))
+    assert list(report) == ["counter"]  # the reader computes inline: never waited for
+    assert report["counter"].total_s == pytest.approx(sum(waited), rel=1e-6)
+    assert report["counter"].share == pytest.approx(1.0)
 
 
 def test_a_module_below_the_pools_minimum_latency_stays_inline() -> None:

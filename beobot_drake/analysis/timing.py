@@ -58,6 +58,21 @@ class ComputeStats:
 
 
 @dataclass(frozen=True)
+class WaitStats:
+    """How often and how long (wall s) the simulator waited for one module's computes.
+
+    Parallel runs only (DESIGN.md "Parallel execution"): the module waited for
+    most is the one that bounds the real-time factor.
+    """
+
+    computes: int  # computes that ran (not dropped)
+    waits: int  # of them, those the simulator had to wait for
+    total_s: float
+    max_s: float
+    share: float  # total_s over all modules' total waits
+
+
+@dataclass(frozen=True)
 class RateStats:
     """Trigger and output counts of one module and its achieved rates [Hz]."""
 
@@ -132,6 +147,20 @@ def compute_vs_declared(trace: Trace,
         kind = entry.latency_kind if entry is not None else ""
         stats[module] = ComputeStats(kind, declared, summarize(wall), over)
     return stats
+
+
+def waits(trace: Trace) -> dict[str, WaitStats]:
+    """Per module with any wait: counts, total and longest wait, share of all waiting."""
+    wait = trace.wait_s if trace.wait_s is not None else np.zeros(len(trace))
+    grand = float(wait.sum())
+    out: dict[str, WaitStats] = {}
+    for module in trace.modules():
+        mine = (trace.module == module) & (trace.status != "dropped")
+        w = wait[mine]
+        if np.any(w > 0):
+            out[module] = WaitStats(int(mine.sum()), int(np.sum(w > 0)), float(w.sum()),
+                                    float(w.max()), float(w.sum()) / grand)
+    return dict(sorted(out.items(), key=lambda kv: -kv[1].total_s))
 
 
 def rates(trace: Trace) -> dict[str, RateStats]:

@@ -21,6 +21,7 @@ from beobot_drake.analysis.timing import (
     data_age,
     module_order,
     rates,
+    waits,
 )
 from beobot_drake.analysis.trace_io import (
     ScheduleRow,
@@ -97,6 +98,13 @@ def format_report(trace: Trace, schedule: dict[str, ScheduleRow] | None) -> str:
               _ms(c.wall.median), _ms(c.wall.p95),
               "-" if not math.isfinite(c.frac_over) else f"{100 * c.frac_over:.1f}%"]
              for m, c in ((m, comp[m]) for m in listed)], text_cols=2))
+    wait = waits(trace)
+    parts.append(_table(
+        "Waits for parallel computes (wall time; the top module bounds the RTF)",
+        ["module", "computes", "waited", "total [s]", "max [ms]", "share"],
+        [[m, str(w.computes), str(w.waits), f"{w.total_s:.2f}", _ms(w.max_s),
+          f"{100 * w.share:.0f}%"] for m, w in wait.items()])
+        if wait else "Waits for parallel computes\n  (none: an inline run, or nothing waited)")
     return "\n\n".join(parts)
 
 
@@ -123,6 +131,7 @@ def report_json(trace: Trace, schedule: dict[str, ScheduleRow] | None) -> dict:
         "rates": {m: asdict(r) for m, r in rates(trace).items()},
         "data_age": ages,
         "chains": {n: asdict(c) for n, c in chains(trace).items()},
+        "waits": {m: asdict(w) for m, w in waits(trace).items()},
         "compute_vs_declared": None if schedule is None else
         {m: asdict(c) for m, c in compute_vs_declared(trace, schedule).items()},
     }
