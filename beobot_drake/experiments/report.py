@@ -39,6 +39,7 @@ from beobot_drake.experiments.results import (
     RunResult,
     at_fault_events,
     flat_row,
+    metric_applies,
     write_runs_csv,
 )
 from beobot_drake.experiments.statistics import (
@@ -62,17 +63,12 @@ class ReportMeta:
     executor: str = ""
 
 
-def _applies(row: dict, metric: str) -> bool:
-    """``finished`` means nothing for a run stopped at its ``duration`` (the quick protocol)."""
-    return not (metric == "finished" and row.get("stop_reason") == "duration")
-
-
 def _values(rows: list[dict], metric: str, **where) -> list[float]:
     out = []
     for r in rows:
         if r.get("status") == "failed" or any(r.get(k) != v for k, v in where.items()):
             continue
-        if not _applies(r, metric):
+        if not metric_applies(r, metric):
             continue
         v = r.get(metric)
         if isinstance(v, bool):
@@ -177,7 +173,7 @@ def _goal_failures(rows: list[dict]) -> list[str]:
             if r.get("status") == "failed" or r.get("study") != STUDY_ROUTES:
                 continue
             v = r.get(metric)
-            if v is None or v == "" or not _applies(r, metric):
+            if v is None or v == "" or not metric_applies(r, metric):
                 continue
             checked += 1
             if not _meets(v, op, limit):

@@ -47,6 +47,11 @@ class RunResult:
     error: str | None = None
 
 
+def metric_applies(row: dict, metric: str) -> bool:
+    """``finished`` means nothing for a run stopped at its ``duration`` (quick protocol, sweeps)."""
+    return not (metric == "finished" and row.get("stop_reason") == "duration")
+
+
 def chain_slug(name: str) -> str:
     """``'camera -> motor_command'`` -> ``'camera_to_motor_command'``."""
     return name.replace(" -> ", "_to_").replace(" ", "_")

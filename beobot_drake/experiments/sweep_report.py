@@ -19,7 +19,13 @@ from pathlib import Path
 
 from beobot_drake.experiments.markdown import ci_cell, number, table
 from beobot_drake.experiments.report_figures import metric_vs_value
-from beobot_drake.experiments.results import RunResult, chain_slug, flat_row, write_runs_csv
+from beobot_drake.experiments.results import (
+    RunResult,
+    chain_slug,
+    flat_row,
+    metric_applies,
+    write_runs_csv,
+)
 from beobot_drake.experiments.statistics import median_ci
 from beobot_drake.experiments.sweep_grid import SweepAxis, label_value
 
@@ -58,7 +64,9 @@ def _values(rows: list[dict], field: str, scale: float) -> list[float]:
         v = r.get(field)
         if isinstance(v, bool):
             v = float(v)
-        if r.get("status") != "failed" and isinstance(v, int | float) and math.isfinite(v):
+        if r.get("status") == "failed" or not metric_applies(r, field):
+            continue
+        if isinstance(v, int | float) and math.isfinite(v):
             out.append(float(v) * scale)
     return out
 
