@@ -130,3 +130,19 @@ def test_task_key_covers_scenario_seed_and_version_not_field_order():
     assert task_key(a, 1, "0.1.0") != task_key(a, 1, "0.1.1")
     b = dataclasses.asdict(load_scenario(None, ["random_seed=1", "station.lrf.timing.period=0.1"]))
     assert task_key(a, 1, "0.1.0") != task_key(b, 1, "0.1.0")
+
+
+def test_the_experiments_package_is_drake_free():
+    import subprocess
+    import sys
+
+    code = ("import importlib, pkgutil, sys\n"
+            "import beobot_drake.experiments as e\n"
+            "for m in pkgutil.iter_modules(e.__path__):\n"
+            "    importlib.import_module('beobot_drake.experiments.' + m.name)\n"
+            "print(sorted(k for k in sys.modules if k.split('.')[0] == 'pydrake'\n"
+            "             or k.startswith(('beobot_drake.systems', 'beobot_drake.diagrams',\n"
+            "                              'beobot_drake.apps', 'beobot_drake.config'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

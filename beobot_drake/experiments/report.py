@@ -87,7 +87,8 @@ def _runs_section(results: list[RunResult], rows: list[dict], meta: ReportMeta) 
              f"({sum(r.status == 'cached' for r in results)} from the cache), "
              f"{len(failed)} failed. Executor: {meta.executor or 'n/a'}; wall time of this "
              f"command {number(meta.wall_time_s, 1)} s; {number(sim, 1)} simulated seconds run "
-             "now." + (f" Overlays: `{' '.join(meta.command_overlays)}`."
+             f"now ({number(sim / meta.wall_time_s if meta.wall_time_s > 0 else math.nan)} "
+             "simulated s per wall s)." + (f" Overlays: `{' '.join(meta.command_overlays)}`."
                        if meta.command_overlays else ""), "",
              "Every value below is the median over seeds with its 95% percentile-bootstrap "
              "CI (2000 resamples, fixed generator seed) and the number of runs. `runs.csv` "
