@@ -342,7 +342,7 @@ def write_figures(out: Path, results: list[RunResult]) -> list[str]:
         path = draw(folder / name, results)
         if path is None:
             (folder / name).unlink(missing_ok=True)
-            lines.append(f"- {ref}: no run has the data for it.")
+            lines += [f"- {ref}: no run has the data for it.", ""]
         else:
             lines += [f"![{ref}]({FIGURES_DIR}/{name})", ""]
     return lines + [""]

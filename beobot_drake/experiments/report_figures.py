@@ -125,7 +125,8 @@ def _split_figure(path: Path, results: list[RunResult], field: str, flags: str, 
     keys += [(("crowd", c), w) for c in CROWD_LEVELS for w in (True, False)]
     groups = _grouped(runs, field, "", keys,
                       lambda k: SPLIT_COLOURS["avoiding" if k[-1] else "not avoiding"],
-                      lambda k: " ".join(str(v) for _, v in k[:-1])
+                      lambda k: ("" if len(k) > 2 else "total ")
+                      + " ".join(str(v) for _, v in k[:-1])
                       + (" avoid" if k[-1] else " no-avoid"), flags)
     if not groups:
         return None
