@@ -56,8 +56,17 @@ def artifacts_key(scenario: Scenario, world: LoadedWorld) -> str:
     loc = scenario.localization
     training = dataclasses.replace(loc.training, cache_dir="")
     for part in (scenario.station.camera, loc.features, loc.segments, loc.landmarks, training):
-        h.update(json.dumps(dataclasses.asdict(part), sort_keys=True, default=str).encode())
+        fields = _without_timing(dataclasses.asdict(part))
+        h.update(json.dumps(fields, sort_keys=True, default=str).encode())
     return h.hexdigest()[:16]
+
+
+def _without_timing(fields: object) -> object:
+    """``fields`` without its ``timing`` records: when a module runs never changes what it
+    learns, so timing what-ifs (camera rate, landmark latency) reuse one trained set."""
+    if isinstance(fields, dict):
+        return {k: _without_timing(v) for k, v in fields.items() if k != "timing"}
+    return fields
 
 
 def artifacts_dir(scenario: Scenario, world: LoadedWorld) -> Path:

@@ -1,0 +1,19 @@
+"""The vision-artifact cache key: what training depends on, and nothing else."""
+
+from beobot_drake.config import load_scenario
+from beobot_drake.vision_artifacts import artifacts_key
+
+
+def test_timing_what_ifs_reuse_the_trained_artifacts(world) -> None:
+    base = artifacts_key(load_scenario(None, []), world)
+    for overlay in ("station.camera.timing.period=0.0666", "station.camera.timing.latency.mean=0",
+                    "localization.landmarks.timing.latency.mean=6",
+                    "localization.features.timing.latency.mean=0.05"):
+        assert artifacts_key(load_scenario(None, [overlay]), world) == base, overlay
+
+
+def test_a_setting_training_depends_on_changes_the_key(world) -> None:
+    base = artifacts_key(load_scenario(None, []), world)
+    assert artifacts_key(load_scenario(None, ["station.camera.fov_deg=50"]), world) != base
+    assert artifacts_key(load_scenario(None, ["localization.training.spacing_m=2.0"]),
+                         world) != base
