@@ -23,6 +23,7 @@ from beobot_drake.localization.localization_config import MclConfig, OdometryCon
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.grid_config import GridMapConfig
 from beobot_drake.navigation.planner_config import PlannerConfig
+from beobot_drake.oracles import ORACLES
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
 from beobot_drake.perception.landmark_config import LandmarkConfig
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
@@ -36,7 +37,6 @@ ROUTES = ("LIBR", "PROF", "ATHL")
 CROWDS = ("low", "high")
 DRIVERS = ("manual", "autonomous")
 LIGHTINGS = ("", "sunny", "cloudy", "late_afternoon", "training")
-ORACLES = ("road", "location")
 
 
 class ScenarioError(ValueError):

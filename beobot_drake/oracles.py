@@ -12,16 +12,19 @@ import math
 from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate
 from beobot_drake.world.topological_map import Route
 
+# The oracle modes a scenario may name (``oracles: [road, location]``).
 ORACLES = ("road", "location")
-# Eq. 7's long(g): the lateral correction aims at the road centre 7.2 m ahead.
-LONG_G_M = 7.2
 
 
-def oracle_road(route: Route, truth: GroundTruth) -> RoadEstimate:
-    """The road estimate a perfect road recognizer would give (§3.2.1, Eq. 7)."""
+def oracle_road(route: Route, truth: GroundTruth, long_g_m: float) -> RoadEstimate:
+    """The road estimate a perfect road recognizer would give (§3.2.1, Eq. 7).
+
+    ``long_g_m`` is Eq. 7's long(g), the road config's ``heading.long_g_m``: the
+    lateral correction aims at the road centre that far ahead.
+    """
     s, lateral, _, _ = route.project([truth.x, truth.y])
     direction = route.point_at(s)[1]
-    return RoadEstimate(stamp=truth.stamp, heading=direction - math.atan(lateral / LONG_G_M),
+    return RoadEstimate(stamp=truth.stamp, heading=direction - math.atan(lateral / long_g_m),
                         road_direction=direction, lateral=lateral, valid=True, confidence=1.0)
 
 

@@ -23,6 +23,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from beobot_drake.config import Scenario
 from beobot_drake.module_table import ORACLE_ROAD_TIMING, scenario_schedule
 from beobot_drake.schedule import ScheduleEntry
+from beobot_drake.station_ports import SENSOR_PORTS
 from beobot_drake.systems.features import FeatureExtractor
 from beobot_drake.systems.goal_manager import GoalManagerSystem
 from beobot_drake.systems.grid_map import GridMap
@@ -41,7 +42,6 @@ from beobot_drake.vision_artifacts import VisionArtifacts
 from beobot_drake.world.loaded_world import LoadedWorld
 from beobot_drake.world.topological_map import Route
 
-SENSOR_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders")
 # Brain outputs besides motor_command, for logs, dashboards and tests.
 DIAGNOSTIC_PORTS = ("location", "road_estimate", "nav_goal", "local_map", "plan_mode",
                     "plan_debug", "particles", "road_lines", "segment_likelihood",
@@ -124,7 +124,7 @@ def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
     camera = s.station.camera.enabled
     if "road" in s.oracles:
         mods.append(OracleRoad(route=route, timing=timing("oracle_road", ORACLE_ROAD_TIMING),
-                               trace=trace))
+                               long_g_m=road.heading.long_g_m, trace=trace))
     elif camera:
         mods += [
             RoadCannySystem(timing=timing("road_canny", road.canny.timing), config=road,

@@ -16,11 +16,12 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.brain import SENSOR_PORTS, Brain, MakeBrain, MakeLocalizer
+from beobot_drake.diagrams.brain import Brain, MakeBrain, MakeLocalizer
 from beobot_drake.diagrams.sim_station import MakeSimStation, SimStation
 from beobot_drake.diagrams.visualization import AddNavigationVisuals, NavigationVisuals
 from beobot_drake.module_table import manual_localizes, scenario_schedule
 from beobot_drake.schedule import ScheduleEntry
+from beobot_drake.station_ports import SENSOR_PORTS
 from beobot_drake.systems.brain_log import BrainLog
 from beobot_drake.systems.manual_driver import ManualDriver
 from beobot_drake.systems.stream_recorder import StreamRecorder, StreamSpec

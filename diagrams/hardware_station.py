@@ -13,7 +13,7 @@ deployment").
     - wheel_encoders
 
 Exactly the sim station's brain-facing ports, names and value types
-(``diagrams/sim_station.py`` ``STATION_PORTS``; a disabled camera or LRF drops
+(``beobot_drake/station_ports.py`` ``STATION_PORTS``; a disabled camera or LRF drops
 its port in both), so the brain runs unchanged on the robot. No
 ``ground_truth``. Inside:
 

@@ -55,7 +55,6 @@ from beobot_drake.world.crowd import CrowdModel
 from beobot_drake.world.loaded_world import LoadedWorld
 
 RENDERER = "campus_vtk"
-STATION_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders", "motor_command")
 
 
 @dataclass

@@ -22,6 +22,7 @@ output ports and rates, so the brain wiring is identical; the algorithms are
 """
 
 from collections.abc import Callable
+from functools import partial
 
 from beobot_drake.config import Timing
 from beobot_drake.oracles import oracle_location, oracle_road
@@ -45,9 +46,13 @@ class _Oracle(TimedModule):
 
 
 class OracleRoad(_Oracle):
-    def __init__(self, *, route: Route, timing: Timing, trace: TimingTrace | None = None):
-        super().__init__(name="oracle_road", output="road_estimate", fn=oracle_road,
-                         route=route, timing=timing, trace=trace)
+    """The road estimate from the truth; ``long_g_m`` is the road config's Eq. 7 long(g)."""
+
+    def __init__(self, *, route: Route, timing: Timing, long_g_m: float,
+                 trace: TimingTrace | None = None):
+        super().__init__(name="oracle_road", output="road_estimate",
+                         fn=partial(oracle_road, long_g_m=long_g_m), route=route,
+                         timing=timing, trace=trace)
 
 
 class OracleLocation(_Oracle):

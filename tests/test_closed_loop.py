@@ -5,8 +5,8 @@ import pytest
 
 from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop
-from beobot_drake.diagrams.sim_station import STATION_PORTS
 from beobot_drake.simulate_job import make_simulator, run_loop
+from beobot_drake.station_ports import STATION_PORTS
 
 # These tests exercise the station and the manual driver alone.
 STATION_ONLY = "manual_driver.localize=false"

@@ -18,7 +18,7 @@ from beobot_drake.analysis.dashboard import (
     segment_mass,
 )
 from beobot_drake.config import load_scenario, periodic
-from beobot_drake.diagrams.brain import SENSOR_PORTS, MakeBrain
+from beobot_drake.diagrams.brain import MakeBrain
 from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.diagrams.sim_station import MakeSimStation
 from beobot_drake.diagrams.visualization import AddNavigationVisuals
@@ -29,6 +29,7 @@ from beobot_drake.navigation.local_map import UNKNOWN, LocalMap
 from beobot_drake.navigation.path_planner import PlanDebug
 from beobot_drake.navigation.planner_config import PlannerConfig
 from beobot_drake.perception.road.road_messages import RoadLines
+from beobot_drake.station_ports import SENSOR_PORTS
 from beobot_drake.systems.dashboard_recorder import DashboardRecorder
 from beobot_drake.systems.path_planner import PathPlanner
 from beobot_drake.timing_trace import TimingTrace

@@ -15,7 +15,6 @@ from pydrake.systems.primitives import ConstantValueSource
 from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.hardware_loop import BuildHardwareLoop
 from beobot_drake.diagrams.hardware_station import MakeHardwareStation
-from beobot_drake.diagrams.sim_station import STATION_PORTS
 from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.beobot_lcm import laser_scan_t
 from beobot_drake.hardware.converters import (
@@ -31,6 +30,7 @@ from beobot_drake.hardware.safety_messages import STATE_ESTOP, STATE_OK, STATE_S
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import EncoderReading, ImuReading, LaserScan, MotorCommand
+from beobot_drake.station_ports import STATION_PORTS
 
 NO_CAMERA = ["station.camera.enabled=false"]
 SIM_ONLY = {"ground_truth", "robot_state", "crowd", "collision_counts"}

@@ -12,8 +12,7 @@ real types in the dataclass fields.
 import math
 from dataclasses import dataclass, field
 
-# The station output ports a sensor channel feeds (same names as the sim station).
-SENSOR_PORTS = ("camera_image", "laser_scan", "imu", "wheel_encoders")
+from beobot_drake.station_ports import SENSOR_PORTS
 
 
 @dataclass
