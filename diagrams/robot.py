@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Box, GeometryId, GeometryInstance, ProximityProperties, SceneGraph
@@ -29,8 +28,9 @@ from pydrake.multibody.tree import Frame, ModelInstanceIndex, PlanarJoint, Rigid
 from pydrake.systems.framework import Context
 
 from beobot_drake.config import DriveConfig
+from beobot_drake.models import model_path
 
-BEOBOT_SDF = Path(__file__).resolve().parents[1] / "models" / "beobot2.sdf"
+BEOBOT_SDF = model_path("beobot2.sdf")
 MODEL_NAME = "beobot2"
 CHASSIS = "chassis"
 PLANAR_JOINT = "planar"

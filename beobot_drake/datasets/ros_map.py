@@ -20,9 +20,11 @@ naming the file, the field and the value.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 import yaml
 
@@ -52,54 +54,32 @@ class OccupancyGrid(Immutable):
     source: str
 
 
+# Magic, width, height, maxval, separated by whitespace and "#" comments (netpbm's header).
+_PGM_HEADER = re.compile(rb"(P[25])" + rb"(?:\s|#[^\n]*\n)+(\d+)" * 3 + rb"\s")
+
+
 def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
-    """(pixels, maxval) of a binary (P5) or ASCII (P2) PGM; uint8 or uint16, row 0 at the top."""
+    """(pixels, maxval) of a binary (P5) or ASCII (P2) PGM; uint8 or uint16, row 0 at the top.
+
+    OpenCV decodes the pixels (unscaled: 0..maxval); the header is read here
+    only for maxval, which OpenCV does not report, and for clear errors.
+    """
     path = Path(path)
     if not path.is_file():
         raise MapFileError(f"{path}: map image not found")
-    data = path.read_bytes()
-    tokens: list[bytes] = []
-    pos = 0
-    while len(tokens) < 4:
-        while pos < len(data) and data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.find(b"\n", pos)
-            if pos < 0:
-                break
-            continue
-        end = pos
-        while end < len(data) and not data[end:end + 1].isspace():
-            end += 1
-        if end == pos:
-            break
-        tokens.append(data[pos:end])
-        pos = end
-    if len(tokens) < 4 or tokens[0] not in (b"P5", b"P2"):
-        raise MapFileError(f"{path}: header {b' '.join(tokens)!r} is not a PGM (P5/P2) header")
-    try:
-        width, height, maxval = (int(t) for t in tokens[1:4])
-    except ValueError:
-        raise MapFileError(f"{path}: header size/maxval {tokens[1:4]!r} are not integers") from None
+    with path.open("rb") as f:
+        head = f.read(4096)
+    m = _PGM_HEADER.match(head)
+    if m is None:
+        raise MapFileError(f"{path}: header {head[:16]!r} is not a PGM (P5/P2) header")
+    width, height, maxval = (int(v) for v in m.groups()[1:])
     if width <= 0 or height <= 0 or not 0 < maxval < 65536:
         raise MapFileError(f"{path}: header width={width}, height={height}, maxval={maxval} "
                            "out of range")
-    dtype = np.dtype(np.uint8) if maxval < 256 else np.dtype(">u2")
-    if tokens[0] == b"P5":
-        body = data[pos + 1:pos + 1 + width * height * dtype.itemsize]
-        if len(body) < width * height * dtype.itemsize:
-            raise MapFileError(f"{path}: pixel data has {len(body)} bytes, header says "
-                               f"{width}x{height}")
-        pixels = np.frombuffer(body, dtype=dtype)
-    else:
-        try:
-            pixels = np.array([int(v) for v in data[pos:].split()[:width * height]])
-        except ValueError:
-            raise MapFileError(f"{path}: ASCII pixel data holds a non-integer") from None
-        if len(pixels) < width * height:
-            raise MapFileError(f"{path}: {len(pixels)} pixel values, header says "
-                               f"{width}x{height}")
-    pixels = pixels.reshape(height, width).astype(np.uint16 if maxval > 255 else np.uint8)
+    pixels = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if pixels is None or pixels.shape != (height, width):
+        raise MapFileError(f"{path}: pixel data does not hold the header's {width}x{height} "
+                           "pixels (OpenCV could not decode it)")
     return pixels, maxval
 
 

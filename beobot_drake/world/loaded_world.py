@@ -10,12 +10,14 @@ from functools import lru_cache
 from pathlib import Path
 
 from beobot_drake.config import Scenario
+from beobot_drake.models import model_path
 from beobot_drake.world.campus_spec import Campus, load_campus
 from beobot_drake.world.footprint_index import FootprintIndex
 from beobot_drake.world.lighting import lighting_for
 from beobot_drake.world.topological_map import Route, TopologicalMap, load_topological_map
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
+# The scenario names the shipped campus by its checkout path, models/campus/campus.yaml.
+MODELS_DIR = "models"
 TOPOLOGICAL_MAP_FILE = "topological_map.yaml"
 
 
@@ -39,11 +41,12 @@ class LoadedWorld:
 
 
 def resolve_campus_path(path: str) -> Path:
-    """``path`` as given if it exists, else relative to the project root."""
+    """``path`` as given if it exists; a ``models/...`` path otherwise names the campus
+    shipped in the package (``beobot_drake.models``), so an installed run finds it."""
     p = Path(path)
-    if p.exists() or p.is_absolute():
+    if p.exists() or p.is_absolute() or p.parts[:1] != (MODELS_DIR,):
         return p
-    return PROJECT_ROOT / p
+    return model_path(*p.parts[1:])
 
 
 @lru_cache(maxsize=4)
