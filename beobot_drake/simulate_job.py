@@ -61,6 +61,8 @@ class SimulateOptions:
     # export_job.EXPORTS to write after the run ("tum", "mcap"), and the dashboard video.
     exports: tuple[str, ...] = ()
     video: bool = False
+    # Write the closed loop's Graphviz (DOT) text here before running (Fig. 2's structure).
+    graphviz: str | None = None
 
 
 def _stop_time(scenario: Scenario, route_length: float) -> float:
@@ -137,6 +139,7 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
 
 
 def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
+    loop.station.start_workers()  # their set-up overlaps the simulator's
     sim = make_simulator(loop, scenario)
     loop.station.wait_ready()  # the render worker's set-up is not the run's
     root = sim.get_context()
@@ -309,6 +312,14 @@ def format_summary(s: dict) -> str:
     return "\n".join(f"{k:>12}: {v}" for k, v in rows)
 
 
+def write_graphviz(diagram: Diagram, path: Path) -> None:
+    """``diagram``'s ``GetGraphvizString`` to ``path``, as Drake's hardware_sim.py writes it
+    (the plant's ports split into inputs and outputs)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(diagram.GetGraphvizString(options={"plant/split": "I/O"}),
+                    encoding="utf-8")
+
+
 def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     """Run ``scenario`` and write its outputs under ``options.out``; return the summary."""
     setup_start = time.perf_counter()
@@ -327,6 +338,8 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
             frames=dashboard_window(scenario, options.frames, options.video),
             frames_dir=frames_dir(stage.path, options.frames),
             record_streams=needs_streams(options.exports))
+        if options.graphviz:
+            write_graphviz(loop.diagram, Path(options.graphviz))
         setup = time.perf_counter() - setup_start
         if meshcat is not None and options.record:
             meshcat.StartRecording(set_visualizations_while_recording=options.meshcat)

@@ -19,11 +19,11 @@ by SIGKILL: it never outlives the run.
 
 from __future__ import annotations
 
-import atexit
 import multiprocessing as mp
 import os
 import threading
 import traceback
+import weakref
 
 import numpy as np
 
@@ -64,32 +64,66 @@ def _serve(conn, scenario: Scenario, env: dict[str, str]) -> None:
             return
 
 
+def _stop(conn, proc) -> None:
+    """Ask the worker to stop, then terminate it if it does not (idempotent)."""
+    try:
+        conn.send(None)
+    except (BrokenPipeError, OSError):
+        pass
+    proc.join(timeout=5.0)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join(timeout=5.0)
+    conn.close()
+
+
 class RenderProcess:
-    """Client of one render worker process; ``render_snapshot`` as ``PoseRenderer``'s."""
+    """Client of one render worker process; ``render_snapshot`` as ``PoseRenderer``'s.
+
+    The worker starts at ``start()`` or at the first render, not at
+    construction, so a station that is built but never run costs no process.
+    It ends at ``close()`` or at interpreter exit.
+    """
 
     def __init__(self, scenario: Scenario) -> None:
         cam = scenario.station.camera
         self._shape = (cam.height, cam.width, 3)
+        self._scenario = scenario
+        self._lock = threading.Lock()
+        self._conn = self._proc = None
+        self._finalizer: weakref.finalize | None = None
+        self._ready = False
+        self._closed = False
+
+    def start(self) -> None:
+        """Start the worker (it builds its scene while the caller goes on); idempotent."""
+        with self._lock:
+            self._start()
+
+    def _start(self) -> None:
+        if self._proc is not None:
+            return
+        if self._closed:
+            raise RuntimeError("RenderProcess: start after close()")
         ctx = mp.get_context("spawn")  # Drake and VTK are not fork-safe
         self._conn, child = ctx.Pipe()
         env = {**_WORKER_ENV, "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS", "")}
         env = {k: v for k, v in env.items() if v}
-        self._proc = ctx.Process(target=_serve, args=(child, scenario, env),
+        self._proc = ctx.Process(target=_serve, args=(child, self._scenario, env),
                                  name="beobot-render", daemon=True)
         self._proc.start()
         child.close()
-        self._lock = threading.Lock()
-        self._ready = False
-        self._closed = False
-        atexit.register(self.close)
+        # Runs at close() or at exit, whichever is first.
+        self._finalizer = weakref.finalize(self, _stop, self._conn, self._proc)
 
     @property
     def pid(self) -> int | None:
-        return self._proc.pid
+        return None if self._proc is None else self._proc.pid
 
     def wait_ready(self) -> None:
-        """Block until the worker has built its scene (raises if it failed)."""
+        """Start the worker if needed and block until it has built its scene."""
         with self._lock:
+            self._start()
             if not self._ready:
                 self._await_ready()
 
@@ -106,8 +140,7 @@ class RenderProcess:
                         crowd_state: np.ndarray | None) -> np.ndarray:
         """The station camera's frame from (x, y, yaw) with the crowd in ``crowd_state``."""
         with self._lock:
-            if self._closed:
-                raise RuntimeError("RenderProcess: render after close()")
+            self._start()
             if not self._ready:
                 self._await_ready()
             self._conn.send((float(x), float(y), float(yaw),
@@ -131,7 +164,7 @@ class RenderProcess:
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
     def peak_rss_mb(self) -> float:
-        """The worker's peak resident memory so far (MiB; 0 once it has ended)."""
+        """The worker's peak resident memory so far (MiB; 0 before it starts or once it ends)."""
         try:
             with open(f"/proc/{self.pid}/status") as f:
                 kib = next(int(line.split()[1]) for line in f if line.startswith("VmHWM"))
@@ -140,17 +173,8 @@ class RenderProcess:
         return kib / 1024.0
 
     def close(self) -> None:
-        """End the worker (idempotent): ask it to stop, then terminate it if it does not."""
-        if self._closed:
-            return
-        self._closed = True
-        atexit.unregister(self.close)
-        try:
-            self._conn.send(None)
-        except (BrokenPipeError, OSError):
-            pass
-        self._proc.join(timeout=5.0)
-        if self._proc.is_alive():
-            self._proc.terminate()
-            self._proc.join(timeout=5.0)
-        self._conn.close()
+        """End the worker (idempotent)."""
+        with self._lock:
+            self._closed = True
+            if self._finalizer is not None:
+                self._finalizer()

@@ -73,8 +73,13 @@ class SimStation:
         for worker in self.workers:
             worker.close()
 
+    def start_workers(self) -> None:
+        """Start the worker processes (they set up while the caller goes on)."""
+        for worker in self.workers:
+            worker.start()
+
     def wait_ready(self) -> None:
-        """Block until every worker process is ready to serve."""
+        """Block until every worker process is ready to serve (starting it if needed)."""
         for worker in self.workers:
             worker.wait_ready()
 

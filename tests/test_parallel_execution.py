@@ -149,6 +149,7 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
     st = loop.station_system
     rgbd, crowd = st.GetSubsystemByName("camera_rgbd"), st.GetSubsystemByName("crowd")
     worker = RenderProcess(scenario)
+    assert worker.pid is None  # no process until asked
     try:
         root = sim.get_context()
         for t in (0.5, 2.0):
@@ -159,9 +160,26 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
             frame = worker.render_snapshot(q[0], q[1], q[2], state)
             assert np.array_equal(frame, station.data[:, :, :3])
         assert worker.cpu_s() > 0.0
+        pid = worker.pid
     finally:
         worker.close()
-    assert not worker._proc.is_alive()
+    assert not _alive(pid)
+
+
+def test_a_parallel_station_starts_its_render_worker_only_when_run(world) -> None:
+    scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false"])
+    loop = BuildClosedLoop(scenario, world)
+    assert scenario.sim.executor == "parallel" and len(loop.station.workers) == 1
+    assert loop.station.workers[0].pid is None
+    worker = loop.station.workers[0]
+    worker.start()
+    pid = worker.pid
+    assert _alive(pid)
+    loop.station.close()
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline and _alive(pid):
+        time.sleep(0.1)
+    assert not _alive(pid)
 
 
 def _trace_rows(path: Path) -> list[dict]:
