@@ -87,6 +87,10 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="OUT/dashboard.mp4 of the Fig. 16 dashboard, 2 frames per sim "
                           "second: of the --frames window if given, else of the whole run "
                           "(autonomous driver; about 0.5 s of drawing per frame)")
+    sim.add_argument("--graphviz", metavar="FILE",
+                     help="write the closed-loop diagram (station, brain or driver) as "
+                          "Graphviz DOT to FILE once it is built, then run as usual; "
+                          "render it with e.g. dot -Tsvg FILE")
 
     sch = sub.add_parser("schedule", help="print the static schedule")
     _add_scenario_args(sch)
@@ -101,6 +105,7 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--force", action="store_true", help="retrain even if cached")
 
     _add_experiment_parsers(sub)
+    _add_road_parsers(sub)
 
     from beobot_drake.diagrams.brain import AddBrainToBuilder
     from beobot_drake.hardware.deploy_cli import add_subcommands
@@ -133,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         summary = simulate(scenario, SimulateOptions(
             out=args.out, meshcat=args.meshcat, record=args.record,
             progress=not args.no_progress, frames=args.frames, exports=args.export,
-            video=args.video))
+            video=args.video, graphviz=args.graphviz))
     except (ScenarioError, ValueError) as err:
         print(f"beobot: error: {err}", file=sys.stderr)
         return 2
@@ -171,6 +176,55 @@ def _add_experiment_parsers(sub) -> None:
     sw.add_argument("--crowd", default="low", choices=CROWDS)
     executor_args(sw)
     sw.set_defaults(handler=_experiment("sweep"))
+
+
+def _add_road_parsers(sub) -> None:
+    """``road`` and ``calibrate-camera``: road recognition on real footage (§3.2.1)."""
+
+    def footage_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("source", nargs="?", help="a video file or a folder of images")
+        p.add_argument("--device", type=int, help="a camera device index instead of a file")
+        p.add_argument("--fps", type=float,
+                       help="frame rate for stamps (default: the video's, else 30)")
+        p.add_argument("--max-frames", type=int, default=0, help="stop after N frames")
+        _add_scenario_args(p)
+
+    rd = sub.add_parser("road", help="road recognition on a video, image folder or camera")
+    footage_args(rd)
+    rd.add_argument("--out", default="out/road", help="output folder (default out/road)")
+    rd.add_argument("--camera", metavar="FILE.yaml",
+                    help="camera YAML (intrinsics, pitch or horizon row), e.g. from "
+                         "calibrate-camera")
+    rd.add_argument("--no-video", action="store_true", help="do not write road.mp4")
+    rd.set_defaults(handler=_road_command("road"))
+
+    cal = sub.add_parser("calibrate-camera",
+                         help="horizon row and camera pitch from a clip of straight road")
+    footage_args(cal)
+    cal.add_argument("--out", default="cam.yaml", help="camera YAML to write (cam.yaml)")
+    cal.add_argument("--camera", metavar="intrinsics.yaml",
+                     help="camera YAML with the intrinsics (default: a 60 deg lens)")
+    cal.set_defaults(handler=_road_command("calibrate-camera"))
+
+
+def _road_command(command: str):
+    def handler(args: argparse.Namespace) -> int:
+        if (args.source is None) == (args.device is None):
+            print(f"beobot {command}: error: give VIDEO_OR_FOLDER or --device N",
+                  file=sys.stderr)
+            return 2
+        try:
+            if command == "road":
+                from beobot_drake.apps.road_app import road_main
+
+                return road_main(args)
+            from beobot_drake.apps.calibrate_app import calibrate_main
+
+            return calibrate_main(args)
+        except (ScenarioError, ValueError) as err:
+            print(f"beobot {command}: error: {err}", file=sys.stderr)
+            return 2
+    return handler
 
 
 def _experiment(command: str):
