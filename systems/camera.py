@@ -94,12 +94,15 @@ class CameraSampler(TimedModule):
     declared latency (``diagrams/render_process.py``).
     """
 
+    NAME = "camera"
+    SUBSYSTEM = "station"
+    OUTPUT = "camera_image"
+
     def __init__(self, *, config: CameraConfig, trace: TimingTrace | None = None,
                  seed: int = 0, renderer: SnapshotRenderer | None = None,
                  crowd_state_size: int = 0) -> None:
-        super().__init__(name="camera", timing=config.timing, subsystem="station",
-                         output_name="camera_image", model_value=None, stamped_output=False,
-                         trace=trace, seed=seed)
+        super().__init__(timing=config.timing, model_value=None, stamped_output=False, trace=trace,
+                         seed=seed)
         self._shape = (config.height, config.width)
         self._renderer = renderer
         if renderer is None:

@@ -25,11 +25,14 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class FeatureExtractor(TimedModule):
+    NAME = "features"
+    SUBSYSTEM = "localization"
+    OUTPUT = "visual_features"
+
     def __init__(self, *, config: FeaturesConfig, timing: Timing,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
-        super().__init__(name="features", timing=timing, subsystem="localization",
-                         output_name="visual_features", model_value=None, trace=trace,
-                         seed=seed, release_event=False)
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
+                         release_event=False)
         self._config = config
         self.DeclareTimedAbstractInput("camera_image")
 

@@ -28,12 +28,14 @@ from beobot_drake.world.topological_map import Route
 
 
 class GoalManagerSystem(TimedModule):
+    NAME = "goal_manager"
+    SUBSYSTEM = "navigation"
+    OUTPUT = "nav_goal"
+
     def __init__(self, *, route: Route, config: GoalManagerConfig, timing: Timing | None = None,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
         self._manager = GoalManager(route, config)
-        super().__init__(name="goal_manager", timing=timing or config.timing,
-                         subsystem="navigation", output_name="nav_goal", model_value=None,
-                         trace=trace, seed=seed)
+        super().__init__(timing=timing or config.timing, model_value=None, trace=trace, seed=seed)
         for name in ("location", "road_estimate", "odometry", "imu"):
             self.DeclareTimedAbstractInput(name)
 

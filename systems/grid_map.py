@@ -47,11 +47,14 @@ class GridMemory(Immutable):
 
 
 class GridMap(TimedModule):
+    NAME = "grid_map"
+    SUBSYSTEM = "navigation"
+    OUTPUT = "local_map"
+
     def __init__(self, *, config: GridMapConfig, timing: Timing,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
         self._mapper = GridMapper(config)  # workspace; the map itself lives in memory
-        super().__init__(name="grid_map", timing=timing, subsystem="navigation",
-                         output_name="local_map", model_value=None, trace=trace, seed=seed,
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
                          release_event=False)  # read only by discrete modules
         for name in ("laser_scan", "odometry", "nav_goal"):
             self.DeclareTimedAbstractInput(name)

@@ -29,11 +29,14 @@ from beobot_drake.timing_trace import TimingTrace
 class ImuSensor(TimedModule):
     """Biased, noisy heading / yaw rate / accel of the chassis at 50 Hz."""
 
+    NAME = "imu"
+    SUBSYSTEM = "station"
+    OUTPUT = "imu"
+
     def __init__(self, *, config: ImuConfig, trace: TimingTrace | None = None,
                  seed: int = 0) -> None:
-        super().__init__(name="imu", timing=config.timing, subsystem="station",
-                         output_name="imu", model_value=None, stamped_output=False,
-                         trace=trace, seed=seed)
+        super().__init__(timing=config.timing, model_value=None, stamped_output=False, trace=trace,
+                         seed=seed)
         self._model = ImuModel(config)
         self.DeclareTimedVectorInput("robot_state", 6)
 

@@ -56,13 +56,15 @@ class LandmarkMatcher(TimedModule):
     ``timing`` is ``config.timing`` resolved to a period by the schedule.
     """
 
+    NAME = "landmark_matcher"
+    SUBSYSTEM = "localization"
+    OUTPUT = "landmark_match"
+
     def __init__(self, *, database: LandmarkDatabase, config: LandmarkConfig, timing: Timing,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
         self._db = database
         self._config = config
-        super().__init__(name="landmark_matcher", timing=timing,
-                         subsystem="localization", output_name="landmark_match",
-                         model_value=None, trace=trace, seed=seed)
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed)
         for name in ("visual_features", "odometry", "location", "segment_likelihood"):
             self.DeclareTimedAbstractInput(name)
 

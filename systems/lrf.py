@@ -41,11 +41,14 @@ class FootprintQuery(Protocol):
 class LaserScanner(TimedModule):
     """Hokuyo UTM-30LX class scan at 20 Hz from a 2-D ray cast (DESIGN.md "LRF")."""
 
+    NAME = "lrf"
+    SUBSYSTEM = "station"
+    OUTPUT = "laser_scan"
+
     def __init__(self, *, config: LrfConfig, footprints: FootprintQuery, mount_x: float = 0.30,
                  mount_z: float = 0.60, trace: TimingTrace | None = None, seed: int = 0) -> None:
-        super().__init__(name="lrf", timing=config.timing, subsystem="station",
-                         output_name="laser_scan", model_value=None, stamped_output=False,
-                         trace=trace, seed=seed)
+        super().__init__(timing=config.timing, model_value=None, stamped_output=False, trace=trace,
+                         seed=seed)
         self._model = LrfModel(config)
         self._footprints = footprints
         self._mount = (float(mount_x), float(mount_z))

@@ -26,13 +26,16 @@ from beobot_drake.world.topological_map import Route
 
 
 class ManualDriver(TimedModule):
+    NAME = "manual_driver"
+    SUBSYSTEM = "driver"
+    OUTPUT = "motor_command"
+
     def __init__(self, *, route: Route, config: ManualDriverConfig, timing: Timing,
                  max_speed: float, lrf_mount_x: float, trace: TimingTrace | None = None,
                  seed: int = 0) -> None:
         self._follower = RouteFollower(route, config, max_speed)
         self._lrf_x = lrf_mount_x
-        super().__init__(name="manual_driver", timing=timing, subsystem="driver",
-                         output_name="motor_command", model_value=MotorCommand(0.0, 0.0, 0.0),
+        super().__init__(timing=timing, model_value=MotorCommand(0.0, 0.0, 0.0),
                          stamped_output=False, trace=trace, seed=seed)
         self.DeclareTimedAbstractInput("ground_truth")
         self.DeclareTimedAbstractInput("laser_scan")

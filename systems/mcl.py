@@ -58,13 +58,16 @@ def _new(value, last_stamp: float):
 class MonteCarloLocalizer(TimedModule):
     """Particle filter on ``route``; outputs ``location`` (messages.LocationEstimate)."""
 
+    NAME = "mcl"
+    SUBSYSTEM = "localization"
+    OUTPUT = "location"
+
     def __init__(self, *, route: Route, config: MclConfig, start_s: float = 0.0,
                  timing: Timing | None = None, trace: TimingTrace | None = None,
                  seed: int = 0, map_diagonal: float | None = None) -> None:
         self._mcl = TopologicalMcl(route, config, map_diagonal)
         self._start_s = start_s
-        super().__init__(name="mcl", timing=timing or config.timing, subsystem="localization",
-                         output_name="location", model_value=None, trace=trace, seed=seed,
+        super().__init__(timing=timing or config.timing, model_value=None, trace=trace, seed=seed,
                          release_event=False)  # read only by discrete modules
         for name in ("odometry", "segment_likelihood", "landmark_match"):
             self.DeclareTimedAbstractInput(name)

@@ -33,12 +33,14 @@ from beobot_drake.timing_trace import TimingTrace
 class FusedOdometry(TimedModule):
     """Encoders + compass + gyro → heading θ, distance d, x, y, v, ω."""
 
+    NAME = "odometry"
+    SUBSYSTEM = "localization"
+    OUTPUT = "odometry"
+
     def __init__(self, *, config: OdometryConfig, timing: Timing | None = None,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
         self._filter = OdometryFilter(config)
-        super().__init__(name="odometry", timing=timing or config.timing,
-                         subsystem="localization", output_name="odometry", model_value=None,
-                         trace=trace, seed=seed)
+        super().__init__(timing=timing or config.timing, model_value=None, trace=trace, seed=seed)
         self.DeclareTimedAbstractInput("wheel_encoders")
         self.DeclareTimedAbstractInput("imu")
 

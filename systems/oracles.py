@@ -32,12 +32,15 @@ from beobot_drake.world.topological_map import Route
 
 
 class _Oracle(TimedModule):
-    def __init__(self, *, name: str, output: str, fn: Callable, route: Route, timing: Timing,
+    """A module whose output is ``fn(route, ground_truth)``."""
+
+    SUBSYSTEM = "oracle"
+
+    def __init__(self, *, fn: Callable, route: Route, timing: Timing,
                  trace: TimingTrace | None) -> None:
         self._fn = fn
         self._route = route
-        super().__init__(name=name, timing=timing, subsystem="oracle", output_name=output,
-                         model_value=None, trace=trace)
+        super().__init__(timing=timing, model_value=None, trace=trace)
         self.DeclareTimedAbstractInput("ground_truth")
 
     def compute(self, t: float, inputs: dict, memory: None, rng: None) -> tuple[object, None]:
@@ -48,14 +51,20 @@ class _Oracle(TimedModule):
 class OracleRoad(_Oracle):
     """The road estimate from the truth; ``long_g_m`` is the road config's Eq. 7 long(g)."""
 
+    NAME = "oracle_road"
+    OUTPUT = "road_estimate"
+
     def __init__(self, *, route: Route, timing: Timing, long_g_m: float,
                  trace: TimingTrace | None = None):
-        super().__init__(name="oracle_road", output="road_estimate",
-                         fn=partial(oracle_road, long_g_m=long_g_m), route=route,
+        super().__init__(fn=partial(oracle_road, long_g_m=long_g_m), route=route,
                          timing=timing, trace=trace)
 
 
 class OracleLocation(_Oracle):
+    """The route location from the truth, where MCL would put it."""
+
+    NAME = "oracle_location"
+    OUTPUT = "location"
+
     def __init__(self, *, route: Route, timing: Timing, trace: TimingTrace | None = None):
-        super().__init__(name="oracle_location", output="location", fn=oracle_location,
-                         route=route, timing=timing, trace=trace)
+        super().__init__(fn=oracle_location, route=route, timing=timing, trace=trace)

@@ -37,11 +37,14 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class PathPlanner(TimedModule):
+    NAME = "path_planner"
+    SUBSYSTEM = "navigation"
+    OUTPUT = "motor_command"
+
     def __init__(self, *, config: PlannerConfig, timing: Timing,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
         self._planner = planning.PathPlanner(config)
-        super().__init__(name="path_planner", timing=timing, subsystem="navigation",
-                         output_name="motor_command", model_value=MotorCommand(0.0, 0.0, 0.0),
+        super().__init__(timing=timing, model_value=MotorCommand(0.0, 0.0, 0.0),
                          stamped_output=False, trace=trace, seed=seed)
         for name in ("local_map", "nav_goal", "odometry"):
             self.DeclareTimedAbstractInput(name)

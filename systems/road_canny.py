@@ -23,10 +23,13 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadCannySystem(TimedModule):
+    NAME = "road_canny"
+    SUBSYSTEM = "road"
+    OUTPUT = "edge_map"
+
     def __init__(self, *, timing: Timing, config: RoadConfig | None = None,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
-        super().__init__(name="road_canny", timing=timing, subsystem="road",
-                         output_name="edge_map", model_value=None, trace=trace, seed=seed,
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
                          release_event=False)
         self._config = config or RoadConfig()
         validate_road_config(self._config)

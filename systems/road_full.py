@@ -26,11 +26,14 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadFullSystem(TimedModule):
+    NAME = "road_full"
+    SUBSYSTEM = "road"
+    OUTPUT = "road_lines_full"
+
     def __init__(self, *, timing: Timing, config: RoadConfig | None = None,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
-        super().__init__(name="road_full", timing=timing, subsystem="road",
-                         output_name="road_lines_full", model_value=None, trace=trace,
-                         seed=seed, release_event=False)
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
+                         release_event=False)
         self._config = config or RoadConfig()
         validate_road_config(self._config)
         self.DeclareTimedAbstractInput("edge_map")

@@ -27,11 +27,14 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadHeadingSystem(TimedModule):
+    NAME = "road_heading"
+    SUBSYSTEM = "road"
+    OUTPUT = "road_estimate"
+
     def __init__(self, *, timing: Timing, camera_fov_deg: float,
                  config: RoadConfig | None = None, trace: TimingTrace | None = None,
                  seed: int = 0) -> None:
-        super().__init__(name="road_heading", timing=timing, subsystem="road",
-                         output_name="road_estimate", model_value=None, trace=trace, seed=seed,
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
                          release_event=False)
         cfg = config or RoadConfig()
         validate_road_config(cfg)

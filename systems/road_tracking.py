@@ -26,10 +26,13 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadTrackingSystem(TimedModule):
+    NAME = "road_tracking"
+    SUBSYSTEM = "road"
+    OUTPUT = "road_lines"
+
     def __init__(self, *, timing: Timing, config: RoadConfig | None = None,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
-        super().__init__(name="road_tracking", timing=timing, subsystem="road",
-                         output_name="road_lines", model_value=None, trace=trace, seed=seed,
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
                          release_event=False)
         cfg = config or RoadConfig()
         validate_road_config(cfg)

@@ -25,11 +25,14 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class SegmentClassifierSystem(TimedModule):
+    NAME = "segment_classifier"
+    SUBSYSTEM = "localization"
+    OUTPUT = "segment_likelihood"
+
     def __init__(self, *, classifier: SegmentClassifier, timing: Timing,
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
-        super().__init__(name="segment_classifier", timing=timing, subsystem="localization",
-                         output_name="segment_likelihood", model_value=None, trace=trace,
-                         seed=seed, release_event=False)
+        super().__init__(timing=timing, model_value=None, trace=trace, seed=seed,
+                         release_event=False)
         self._classifier = classifier
         self.DeclareTimedAbstractInput("visual_features")
 

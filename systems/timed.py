@@ -156,17 +156,31 @@ class _Queue:
 class TimedModule(LeafSystem):
     """Base class; subclasses declare inputs and implement ``compute``.
 
+    ``NAME``, ``SUBSYSTEM`` and ``OUTPUT``: the module's schedule name, its
+    subsystem (for the timeline charts) and its output port. A subclass
+    declares them once, as class attributes, and the schedule reads them from
+    the class before any module is built (``diagrams/module_registry.py``);
+    the constructor's ``name``, ``subsystem`` and ``output_name`` override them.
+
     ``USES_RNG``: the subclass draws from the ``rng`` argument of ``compute``
     (otherwise it receives None, and no generator is made).
     """
 
+    NAME = ""
+    SUBSYSTEM = ""
+    OUTPUT = ""
     USES_RNG = False
 
-    def __init__(self, *, name: str, timing: Timing, subsystem: str, output_name: str,
-                 model_value: object = None, stamped_output: bool = True,
-                 trace: TimingTrace | None = None, seed: int = 0,
+    def __init__(self, *, timing: Timing, name: str = "", subsystem: str = "",
+                 output_name: str = "", model_value: object = None,
+                 stamped_output: bool = True, trace: TimingTrace | None = None, seed: int = 0,
                  release_event: bool = True) -> None:
         super().__init__()
+        name, subsystem = name or self.NAME, subsystem or self.SUBSYSTEM
+        output_name = output_name or self.OUTPUT
+        if not (name and subsystem and output_name):
+            raise ValueError(f"{type(self).__name__}: a TimedModule needs a name, a subsystem "
+                             "and an output (class NAME, SUBSYSTEM, OUTPUT or arguments)")
         if not timing.period > 0:
             raise ValueError(f"TimedModule {name!r}: period {timing.period!r} must be > 0 "
                              "(resolve `after:` with beobot_drake.schedule first)")
