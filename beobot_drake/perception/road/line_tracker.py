@@ -16,6 +16,10 @@ tracked line merges into it, and tracked lines within 3 px are duplicates
 (the older one stays). The VP is the score-weighted mean of the live lines'
 horizon crossings; with no live line, the latest full-pipeline VP is passed
 on while it is recent.
+
+With ``road.geometry.vp_row = "estimate"`` (not the paper's, see
+``vp_row_filter``) the VP row follows the live lines' crossings, filtered
+over time, and the VP column is the lines' weighted crossing of that row.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from beobot_drake.perception.road.road_lines import (
 )
 from beobot_drake.perception.road.road_messages import EdgeMap, RoadLines
 from beobot_drake.perception.road.vanishing_point import refine_vp
+from beobot_drake.perception.road.vp_row_filter import VpRowState, update_vp_row
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,8 @@ class TrackerState(Immutable):
     edge_maps: tuple[EdgeMap, ...] = ()
     full_stamp: float = -math.inf
     full_vp: tuple[float, float] = (math.nan, math.nan)
+    # Only for road.geometry.vp_row = "estimate".
+    vp_row: VpRowState = field(default_factory=VpRowState)
 
 
 def _endpoint_gap(a: np.ndarray, b: np.ndarray) -> float:
@@ -88,7 +95,7 @@ class LineTracker:
         found = snap_line(edge_map, points, self._geo.support_row, self._lines, self._cfg)
         if found is None:
             return None
-        return found, line_fitness(edge_map, found, self._lines)
+        return found, line_fitness(edge_map, found, self._lines, self._geo.horizon_row)
 
     def _update(self, track: Track, edge_map: EdgeMap) -> Track | None:
         cfg = self._cfg
@@ -113,7 +120,7 @@ class LineTracker:
         Without newer maps the line comes from the current frame and is only scored.
         """
         if not newer:
-            return points, line_fitness(current, points, self._lines)
+            return points, line_fitness(current, points, self._lines, self._geo.horizon_row)
         found = None
         for em in newer:
             found = self.follow(em, points)
@@ -162,12 +169,16 @@ class LineTracker:
             next_id = self._add_detections(tracks, next_id, full, maps)
             full_stamp, full_vp = full.stamp, full.vp
         tracks = self._without_duplicates(tracks)
+        vp_row_state, vp_row = state.vp_row, self._geo.horizon_row
+        if self._geo.vp_row == "estimate":
+            live = np.array([t.points for t in tracks if t.live]).reshape(-1, 4)
+            vp_row_state, vp_row = update_vp_row(state.vp_row, edge_map.stamp, live, self._geo)
         new_state = TrackerState(tracks=tuple(tracks), next_id=next_id, edge_maps=maps,
-                                 full_stamp=full_stamp, full_vp=full_vp)
-        return new_state, self._output(edge_map, tracks, full_stamp, full_vp)
+                                 full_stamp=full_stamp, full_vp=full_vp, vp_row=vp_row_state)
+        return new_state, self._output(edge_map, tracks, full_stamp, full_vp, vp_row)
 
     def _output(self, edge_map: EdgeMap, tracks: list[Track], full_stamp: float,
-                full_vp: tuple[float, float]) -> RoadLines:
+                full_vp: tuple[float, float], vp_row: float) -> RoadLines:
         horizon = self._geo.horizon_row
         stamp = edge_map.stamp
         height, width = edge_map.shape
@@ -178,10 +189,10 @@ class LineTracker:
             return replace(empty, vp=full_vp) if recent else empty
         lines = np.array([t.points for t in live])
         scores = np.array([t.scores[-1] for t in live])
-        vp_x = refine_vp(x_at_row(lines, horizon), scores)
+        vp_x = refine_vp(x_at_row(lines, vp_row), scores)
         if not math.isfinite(vp_x):  # every live line scored 0 on this frame
-            vp_x = float(np.mean(x_at_row(lines, horizon)))
-        return RoadLines(stamp=stamp, vp=(vp_x, horizon), lines=lines, scores=scores,
+            vp_x = float(np.mean(x_at_row(lines, vp_row)))
+        return RoadLines(stamp=stamp, vp=(vp_x, vp_row), lines=lines, scores=scores,
                          ids=np.array([t.id for t in live]), horizon_row=horizon,
                          width=width, height=height)
 

@@ -21,6 +21,11 @@ from beobot_drake.timing_config import Latency, Timing
 
 VP_ANGLE_MODES = ("intrinsics", "paper")
 LATERAL_REFERENCES = ("centre", "lock")
+# "coverage" is the paper's fitness; "dashes" also passes evenly spaced dashes.
+FITNESS_MODES = ("coverage", "dashes")
+# "fixed": the VP lies on the calibrated horizon (the paper); "estimate": its
+# row follows the live lines' crossings, filtered over time.
+VP_ROW_MODES = ("fixed", "estimate")
 
 
 @dataclass
@@ -32,6 +37,16 @@ class RoadGeometryConfig:
 
     horizon_row: float = 119.5
     support_offset_px: float = 20.0
+    # Not the paper's (README "departures"): "estimate" reports the tracked VP
+    # at the row where the live lines cross (``vp_row_filter``), the median of
+    # the last vp_row_window per-frame crossings within vp_row_max_offset_px
+    # of horizon_row and at most vp_row_max_age_s old. Segment filtering and
+    # voting keep the calibrated horizon. It is spelled road.geometry.vp_row
+    # so the tracking module, which reads only the geometry, sees it.
+    vp_row: str = "fixed"
+    vp_row_window: int = 9
+    vp_row_max_offset_px: float = 40.0
+    vp_row_max_age_s: float = 1.0
 
     @property
     def support_row(self) -> float:
@@ -98,6 +113,25 @@ class VotingConfig:
 
 
 @dataclass
+class DashFitnessConfig:
+    """Fitness of a dashed marking (``fitness_mode = "dashes"``; not the paper's).
+
+    Along the line, edge runs of at least ``dash_min_px`` samples (after
+    closing holes of up to ``close_px``) are dashes. Mapped to ground
+    distance (proportional to 1 / (row - horizon) for a flat road), their
+    starts must repeat with a period whose coefficient of variation is at
+    most ``max_period_cv``, over at least ``min_dashes`` dashes. Each dash
+    then covers its whole period: fitness = dashes x period / visible ground
+    span, where the span starts where a dash would be ``dash_min_px`` long.
+    """
+
+    min_dashes: int = 3
+    dash_min_px: int = 3
+    close_px: int = 2
+    max_period_cv: float = 0.4
+
+
+@dataclass
 class LineExtractionConfig:
     """Road lines from the winning VP's segments, least squares and fitness (§3.2.1)."""
 
@@ -117,6 +151,10 @@ class LineExtractionConfig:
     min_fitness: float = 0.5
     # A snapped line is refitted to the edgels within this many columns of it.
     refine_px: int = 1
+    # "coverage": the paper's edge-run coverage. "dashes": a line failing it
+    # may pass as evenly spaced dashes (``DashFitnessConfig``, ``dash_fitness``).
+    fitness_mode: str = "coverage"
+    dashes: DashFitnessConfig = field(default_factory=DashFitnessConfig)
 
 
 @dataclass
@@ -238,6 +276,21 @@ def validate_road_config(config: RoadConfig, source: str = "road") -> None:
     if config.heading.vp_angle_mode not in VP_ANGLE_MODES:
         raise bad("heading.vp_angle_mode", config.heading.vp_angle_mode,
                   f"must be one of {', '.join(VP_ANGLE_MODES)}")
+    lines = config.full.lines
+    if lines.fitness_mode not in FITNESS_MODES:
+        raise bad("full.lines.fitness_mode", lines.fitness_mode,
+                  f"must be one of {', '.join(FITNESS_MODES)}")
+    dashes = lines.dashes
+    if dashes.min_dashes < 2 or dashes.dash_min_px < 1 or dashes.close_px < 0:
+        raise bad("full.lines.dashes", (dashes.min_dashes, dashes.dash_min_px, dashes.close_px),
+                  "min_dashes must be >= 2, dash_min_px >= 1 and close_px >= 0")
+    g = config.geometry
+    if g.vp_row not in VP_ROW_MODES:
+        raise bad("geometry.vp_row", g.vp_row, f"must be one of {', '.join(VP_ROW_MODES)}")
+    if g.vp_row_window < 1 or not g.vp_row_max_offset_px > 0 or not g.vp_row_max_age_s > 0:
+        raise bad("geometry.vp_row_window",
+                  (g.vp_row_window, g.vp_row_max_offset_px, g.vp_row_max_age_s),
+                  "vp_row_window must be >= 1, vp_row_max_offset_px and vp_row_max_age_s > 0")
     t = config.tracking
     if t.step_px <= 0 or t.search_px < 0:
         raise bad("tracking.step_px", (t.search_px, t.step_px),

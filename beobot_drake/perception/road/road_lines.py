@@ -28,6 +28,7 @@ import math
 import cv2
 import numpy as np
 
+from beobot_drake.perception.road.dash_fitness import dash_fitness
 from beobot_drake.perception.road.hough_segments import hough_segments
 from beobot_drake.perception.road.road_config import (
     FullPipelineConfig,
@@ -178,8 +179,14 @@ def sample_count(points: np.ndarray) -> int:
     return max(2, int(math.ceil(math.hypot(points[0] - points[2], points[1] - points[3]))))
 
 
-def line_fitness(edge_map: EdgeMap, points: np.ndarray, config: LineExtractionConfig) -> float:
-    """DESIGN.md fitness of a line (bottom point, support point) in an edge map, in [0, 1]."""
+def line_fitness(edge_map: EdgeMap, points: np.ndarray, config: LineExtractionConfig,
+                 horizon_row: float = math.nan) -> float:
+    """DESIGN.md fitness of a line (bottom point, support point) in an edge map, in [0, 1].
+
+    With ``config.fitness_mode = "dashes"`` a line below ``min_fitness`` may
+    still pass as a dashed marking (``dash_fitness``, which maps rows to
+    ground distance with ``horizon_row``); the default mode ignores it.
+    """
     xb, yb, xs, ys = points
     if math.hypot(xb - xs, yb - ys) <= config.min_length_px:
         return 0.0
@@ -191,7 +198,11 @@ def line_fitness(edge_map: EdgeMap, points: np.ndarray, config: LineExtractionCo
     # Texture, not a boundary: edgels on both sides as dense as on the line.
     if on_line == 0 or hits[1:].sum(axis=1).min() > config.shift_max_ratio * on_line:
         return 0.0
-    return float(run_coverage(hits[:1], config.run_min_px)[0]) / n
+    coverage = float(run_coverage(hits[:1], config.run_min_px)[0]) / n
+    if config.fitness_mode == "dashes" and coverage < config.min_fitness:
+        rows = ys + _unit_steps(n) * (yb - ys)
+        return max(coverage, dash_fitness(hits[0], rows, horizon_row, config.dashes))
+    return coverage
 
 
 @functools.lru_cache(maxsize=8)
@@ -321,8 +332,8 @@ def group_segments(segs: np.ndarray,
 
 
 def extract_road_lines(segs: np.ndarray, edge_map: EdgeMap, support_row: float,
-                       config: LineExtractionConfig,
-                       tracking: TrackingConfig) -> tuple[np.ndarray, np.ndarray]:
+                       config: LineExtractionConfig, tracking: TrackingConfig,
+                       horizon_row: float = math.nan) -> tuple[np.ndarray, np.ndarray]:
     """Road lines (K, 4) (bottom point, support point) and their fitnesses (K,).
 
     ``segs`` are the segments supporting the winning VP. Each least-squares
@@ -331,7 +342,7 @@ def extract_road_lines(segs: np.ndarray, edge_map: EdgeMap, support_row: float,
     a painted stripe merge into one group whose fit runs between them, on no
     edge at all. The snapped line is then refitted to its edgels
     (``refine_line``). Lines below ``config.min_fitness`` are dropped, the
-    rest are sorted by fitness.
+    rest are sorted by fitness. ``horizon_row`` is for the "dashes" fitness.
     """
     lines, scores = [], []
     for m, c, _ in group_segments(segs, config):
@@ -341,7 +352,7 @@ def extract_road_lines(segs: np.ndarray, edge_map: EdgeMap, support_row: float,
         pts = snap_line(edge_map, pts, support_row, config, tracking)
         if pts is None:
             continue
-        f = line_fitness(edge_map, pts, config)
+        f = line_fitness(edge_map, pts, config, horizon_row)
         if f >= config.min_fitness:
             lines.append(pts)
             scores.append(f)
@@ -367,7 +378,7 @@ def recognize_road(edge_map: EdgeMap, geometry: RoadGeometryConfig, config: Full
     if vote is None:
         return RoadLines.empty(edge_map.stamp, horizon, width, height)
     lines, scores = extract_road_lines(segs[vote.support], edge_map, support, config.lines,
-                                       tracking)
+                                       tracking, horizon)
     vp_x = refine_vp(x_at_row(lines, horizon), scores) if len(lines) else vote.x
     return RoadLines(stamp=edge_map.stamp, vp=(vp_x, horizon), lines=lines, scores=scores,
                      ids=np.full(len(lines), -1), horizon_row=horizon, width=width,
