@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             return _train(args)
         scenario = _scenario_from(args)
         if args.command == "schedule":
-            from beobot_drake.module_table import scenario_schedule
+            from beobot_drake.diagrams.module_registry import scenario_schedule
             from beobot_drake.schedule import format_schedule
 
             print(format_schedule(list(scenario_schedule(scenario).values())))

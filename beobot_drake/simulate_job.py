@@ -29,6 +29,7 @@ from beobot_drake.analysis.trace_io import load_trace
 from beobot_drake.analysis.trajectory_plot import plot_trajectory
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.closed_loop import BuildClosedLoop, ClosedLoop
+from beobot_drake.diagrams.module_registry import scenario_specs
 from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.export_job import (
     dashboard_window,
@@ -37,7 +38,6 @@ from beobot_drake.export_job import (
     needs_streams,
     write_exports,
 )
-from beobot_drake.module_table import scenario_modules
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.systems.compute_pool import ComputePool
@@ -183,7 +183,7 @@ def _write_schedule(loop: ClosedLoop, path: Path) -> None:
 
 def needs_artifacts(scenario: Scenario) -> bool:
     """Vision localization runs (and needs the trained artifacts) in this scenario."""
-    return any(m.name == "segment_classifier" for m in scenario_modules(scenario))
+    return any(m.name == "segment_classifier" for m in scenario_specs(scenario))
 
 
 def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:

@@ -5,7 +5,8 @@ station and on the hardware station: its inputs are the station's sensor
 ports (``camera_image``, ``laser_scan``, ``imu``, ``wheel_encoders``) and its
 output is ``motor_command``. A scenario that names oracles (``road``,
 ``location``) swaps the vision module for its oracle and adds a
-``ground_truth`` input; only the sim station can feed it.
+``ground_truth`` input; only the sim station can feed it. Which modules a
+scenario runs, and how each is built, is ``diagrams/module_registry.py``'s.
 
 Modules are wired by port name: each input port is connected to the module
 whose output has the same name, or to the station port of that name. Ports
@@ -16,27 +17,18 @@ missing, which the modules' degraded modes handle (§3.2.3, last paragraph).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from beobot_drake.config import Scenario
-from beobot_drake.module_table import ORACLE_ROAD_TIMING, scenario_schedule
+from beobot_drake.diagrams.module_registry import (
+    BrainParts,
+    brain_specs,
+    localizer_specs,
+    scenario_schedule,
+)
 from beobot_drake.schedule import ScheduleEntry
 from beobot_drake.station_ports import SENSOR_PORTS
-from beobot_drake.systems.features import FeatureExtractor
-from beobot_drake.systems.goal_manager import GoalManagerSystem
-from beobot_drake.systems.grid_map import GridMap
-from beobot_drake.systems.landmark_matcher import LandmarkMatcher
-from beobot_drake.systems.mcl import MonteCarloLocalizer
-from beobot_drake.systems.odometry import FusedOdometry
-from beobot_drake.systems.oracles import OracleLocation, OracleRoad
-from beobot_drake.systems.path_planner import PathPlanner
-from beobot_drake.systems.road_canny import RoadCannySystem
-from beobot_drake.systems.road_full import RoadFullSystem
-from beobot_drake.systems.road_heading import RoadHeadingSystem
-from beobot_drake.systems.road_tracking import RoadTrackingSystem
-from beobot_drake.systems.segment_classifier import SegmentClassifierSystem
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.vision_artifacts import VisionArtifacts
 from beobot_drake.world.loaded_world import LoadedWorld
@@ -64,8 +56,10 @@ def MakeBrain(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntr
     ``artifacts`` (the trained segment classifier and landmark database) is
     required unless the location oracle is used.
     """
-    mods = _modules(scenario, route, schedule, artifacts, trace)
-    return _wire("brain", mods, set(sensors) | _inputs_needed(scenario))
+    parts = BrainParts(route, artifacts, trace)
+    mods = [spec.build(schedule, parts) for spec in brain_specs(scenario)]
+    return _wire("brain", {m.get_name(): m for m in mods},
+                 set(sensors) | _inputs_needed(scenario))
 
 
 def MakeLocalizer(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntry], *,
@@ -73,8 +67,8 @@ def MakeLocalizer(scenario: Scenario, route: Route, schedule: dict[str, Schedule
                   sensors: tuple[str, ...] = SENSOR_PORTS) -> Brain:
     """The brain's localization alone (§3.1: fused odometry, vision, MCL), for runs driven
     by another driver; outputs ``location`` (and the vision diagnostics), no command."""
-    mods = [_odometry(scenario, schedule, trace), *_localization(scenario, route, schedule,
-                                                                   artifacts, trace)]
+    parts = BrainParts(route, artifacts, trace)
+    mods = [spec.build(schedule, parts) for spec in localizer_specs(scenario)]
     return _wire("localizer", {m.get_name(): m for m in mods}, set(sensors))
 
 
@@ -111,85 +105,6 @@ def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str]) -> Brain:
     diagram = b.Build()
     diagram.set_name(name)
     return Brain(diagram, mods, tuple(sorted(exported)), "ground_truth" in exported)
-
-
-def _modules(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
-             artifacts: VisionArtifacts | None, trace: TimingTrace | None) -> dict[str, LeafSystem]:
-    """The brain's modules by schedule name, each with its resolved timing."""
-    seed = s.random_seed
-    nav, loc, road = s.navigation, s.localization, s.road
-
-    timing = partial(_resolved_timing, schedule)
-    mods: list[LeafSystem] = [_odometry(s, schedule, trace)]
-    camera = s.station.camera.enabled
-    if "road" in s.oracles:
-        mods.append(OracleRoad(route=route, timing=timing("oracle_road", ORACLE_ROAD_TIMING),
-                               long_g_m=road.heading.long_g_m, trace=trace))
-    elif camera:
-        mods += [
-            RoadCannySystem(timing=timing("road_canny", road.canny.timing), config=road,
-                            trace=trace, seed=seed),
-            RoadFullSystem(timing=timing("road_full", road.full.timing), config=road,
-                           trace=trace, seed=seed),
-            RoadTrackingSystem(timing=timing("road_tracking", road.tracking.timing),
-                               config=road, trace=trace, seed=seed),
-            RoadHeadingSystem(timing=timing("road_heading", road.heading.timing),
-                              camera_fov_deg=s.station.camera.fov_deg, config=road,
-                              trace=trace, seed=seed)]
-    if "location" in s.oracles:
-        mods.append(OracleLocation(route=route,
-                                   timing=timing("oracle_location", loc.mcl.timing),
-                                   trace=trace))
-    else:
-        mods += _localization(s, route, schedule, artifacts, trace)
-    mods += [
-        GoalManagerSystem(route=route, config=nav.goal,
-                          timing=timing("goal_manager", nav.goal.timing), trace=trace,
-                          seed=seed),
-        GridMap(config=nav.grid, timing=timing("grid_map", nav.grid.timing), trace=trace,
-                seed=seed),
-        PathPlanner(config=nav.planner, timing=timing("path_planner", nav.planner.timing),
-                    trace=trace, seed=seed)]
-    return {m.get_name(): m for m in mods}
-
-
-def _resolved_timing(schedule: dict[str, ScheduleEntry], name: str, declared):
-    """Module ``name``'s declared timing resolved by the schedule."""
-    return schedule[name].resolved_timing(declared)
-
-
-def _odometry(s: Scenario, schedule: dict[str, ScheduleEntry],
-              trace: TimingTrace | None) -> LeafSystem:
-    cfg = s.localization.odometry
-    return FusedOdometry(config=cfg, timing=_resolved_timing(schedule, "odometry", cfg.timing),
-                         trace=trace, seed=s.random_seed)
-
-
-def _localization(s: Scenario, route: Route, schedule: dict[str, ScheduleEntry],
-                  artifacts: VisionArtifacts | None,
-                  trace: TimingTrace | None) -> list[LeafSystem]:
-    """Vision localization (§3.1): features, segment classifier and landmark matcher when
-    the camera is on, then MCL."""
-    seed, loc = s.random_seed, s.localization
-
-    timing = partial(_resolved_timing, schedule)
-    mods: list[LeafSystem] = []
-    if s.station.camera.enabled:
-        if artifacts is None:
-            raise ValueError("vision localization needs trained artifacts (beobot train); "
-                             "or run with --oracle location")
-        mods += [
-            FeatureExtractor(config=loc.features, timing=timing("features", loc.features.timing),
-                             trace=trace, seed=seed),
-            SegmentClassifierSystem(classifier=artifacts.classifier,
-                                    timing=timing("segment_classifier", loc.segments.timing),
-                                    trace=trace, seed=seed),
-            LandmarkMatcher(database=artifacts.landmarks, config=loc.landmarks,
-                            timing=timing("landmark_matcher", loc.landmarks.timing),
-                            trace=trace, seed=seed)]
-    return mods + [MonteCarloLocalizer(route=route, config=loc.mcl, start_s=s.start_offset_m,
-                                       timing=timing("mcl", loc.mcl.timing), trace=trace,
-                                       seed=seed)]
 
 
 def AddBrainToBuilder(builder: DiagramBuilder, scenario: Scenario, world: LoadedWorld,

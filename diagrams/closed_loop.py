@@ -17,9 +17,9 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.brain import Brain, MakeBrain, MakeLocalizer
+from beobot_drake.diagrams.module_registry import manual_localizes, scenario_schedule
 from beobot_drake.diagrams.sim_station import MakeSimStation, SimStation
 from beobot_drake.diagrams.visualization import AddNavigationVisuals, NavigationVisuals
-from beobot_drake.module_table import manual_localizes, scenario_schedule
 from beobot_drake.schedule import ScheduleEntry
 from beobot_drake.station_ports import SENSOR_PORTS
 from beobot_drake.systems.brain_log import BrainLog

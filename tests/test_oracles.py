@@ -6,8 +6,8 @@ import pytest
 
 from beobot_drake.config import ScenarioError, load_scenario
 from beobot_drake.diagrams.brain import MakeBrain
+from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.messages import GroundTruth
-from beobot_drake.module_table import scenario_schedule
 from beobot_drake.oracles import oracle_road
 
 

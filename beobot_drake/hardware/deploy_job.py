@@ -22,10 +22,10 @@ from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario, Timing
 from beobot_drake.diagrams.hardware_loop import BrainFactory, BuildHardwareLoop, HardwareLoop
+from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.station_clock import StationClock
-from beobot_drake.module_table import scenario_schedule
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.world.loaded_world import load_world
