@@ -13,6 +13,10 @@ frames whose lines were a car edge or a shadow; its spread is the MAD
 guess starts at ``start_row`` (a level camera's principal row) and is
 replaced by the estimate until it moves less than ``tol_px``: segments are
 kept below the guessed horizon, so a guess far off loses, or adds, a few.
+A guess 15 px off can lose them all (a shallow line crosses a wrong horizon
+50 px from the VP and no longer votes for it), so the first guess is the
+best of a sweep of rows around ``start_row``: the one at which the most
+frames (of a subsample) give a crossing.
 """
 
 from __future__ import annotations
@@ -76,16 +80,34 @@ def robust_row(rows: np.ndarray) -> tuple[float, float, float]:
     return med, MAD_TO_SIGMA * float(np.median(np.abs(r - med))), float(q3 - q1)
 
 
+def sweep_start(edge_maps: Sequence[EdgeMap], config: RoadConfig, start_row: float,
+                sweep_px: float, step_px: float, frames: int) -> float:
+    """The row within +-``sweep_px`` of ``start_row`` (every ``step_px``) at which the most
+    of ``frames`` evenly spread frames give a crossing; the nearest to ``start_row`` on ties."""
+    height = edge_maps[0].shape[0]
+    top = height - 2.0 - config.geometry.support_offset_px
+    offsets = np.arange(-sweep_px, sweep_px + 0.5 * step_px, step_px)
+    guesses = [g for g in start_row + offsets[np.argsort(np.abs(offsets), kind="stable")]
+               if 1.0 <= g <= top]
+    pick = np.unique(np.linspace(0, len(edge_maps) - 1, min(frames, len(edge_maps))).astype(int))
+    subset = [edge_maps[k] for k in pick]
+    counts = [int(np.isfinite(frame_crossing_rows(subset, config, g)).sum()) for g in guesses]
+    return float(guesses[int(np.argmax(counts))]) if guesses else float(start_row)
+
+
 def estimate_horizon(edge_maps: Sequence[EdgeMap], config: RoadConfig, start_row: float,
-                     *, tol_px: float = 0.25, max_iterations: int = 8,
-                     min_frames: int = 5) -> HorizonEstimate:
+                     *, tol_px: float = 0.25, max_iterations: int = 8, min_frames: int = 5,
+                     sweep_px: float = 40.0, sweep_step_px: float = 8.0,
+                     sweep_frames: int = 30) -> HorizonEstimate:
     """The horizon row of a straight-road clip (module docstring).
 
     Raises ``ValueError`` when fewer than ``min_frames`` frames gave a crossing.
     """
     if not edge_maps:
         raise ValueError("estimate_horizon: no frames")
-    guess, rows, iterations = float(start_row), np.zeros(0), 0
+    guess = sweep_start(edge_maps, config, float(start_row), sweep_px, sweep_step_px,
+                        sweep_frames)
+    rows, iterations = np.zeros(0), 0
     height = edge_maps[0].shape[0]
     while iterations < max_iterations:
         iterations += 1
