@@ -19,7 +19,7 @@ from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.brain import AddBrainToBuilder
-from beobot_drake.diagrams.hardware_loop import BuildHardwareLoop
+from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.hardware.record_replay import Recorder, replay_log
@@ -36,7 +36,7 @@ def _record(log: Path, sim_seconds: float) -> None:
     world = load_world(scenario.world.campus)
     bus = DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, bus)
-    loop = BuildHardwareLoop(scenario, world, AddBrainToBuilder, lcm=bus)
+    loop = MakeHardwareLoop(scenario, world, AddBrainToBuilder, lcm=bus)
     hw = Simulator(loop.diagram)
     recorder = Recorder(bus, log, clock=lockstep_clock(hw, loop.station.clock))
     hw.Initialize()

@@ -23,7 +23,7 @@ import subprocess
 import sys
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop
+from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.simulate_job import needs_artifacts, run_loop
 from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.world.loaded_world import load_world
@@ -35,7 +35,7 @@ def run_cost(overlays: list[str], executor: str) -> dict:
     world = load_world(scenario.world.campus)
     artifacts = ensure_artifacts(scenario, world, progress=False) \
         if needs_artifacts(scenario) else None
-    loop = BuildClosedLoop(scenario, world, artifacts=artifacts)
+    loop = MakeClosedLoop(scenario, world, artifacts=artifacts)
     facts = run_loop(loop, scenario, progress=False)
     sim_s = facts["sim_time_s"]
     per_module: dict[str, float] = {}

@@ -84,7 +84,7 @@ def _write_bag(loop, path: Path, truth) -> dict:
 
     if loop.streams is None:
         raise ValueError("--export mcap: the run was built without a stream recorder "
-                         "(BuildClosedLoop(record_streams=True))")
+                         "(MakeClosedLoop(record_streams=True))")
     lrf = next((e for e in loop.schedule if e.name == "lrf"), None)
     messages = bag_messages(loop.streams.streams, truth, loop.route,
                             static_frames=_mounts(loop),

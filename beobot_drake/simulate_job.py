@@ -28,7 +28,7 @@ from beobot_drake.analysis.timeline_chart import draw_timelines
 from beobot_drake.analysis.trace_io import load_trace
 from beobot_drake.analysis.trajectory_plot import plot_trajectory
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop, ClosedLoop
+from beobot_drake.diagrams.closed_loop import ClosedLoop, MakeClosedLoop
 from beobot_drake.diagrams.module_registry import scenario_specs
 from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.export_job import (
@@ -333,7 +333,7 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     if needs_artifacts(scenario):
         artifacts = ensure_artifacts(scenario, world, progress=options.progress)
     with StagedOutput(options.out) as stage:
-        loop = BuildClosedLoop(
+        loop = MakeClosedLoop(
             scenario, world, meshcat=meshcat, artifacts=artifacts,
             frames=dashboard_window(scenario, options.frames, options.video),
             frames_dir=frames_dir(stage.path, options.frames),

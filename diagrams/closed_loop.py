@@ -55,12 +55,12 @@ class ClosedLoop:
     streams: StreamRecorder | None = None
 
 
-def BuildClosedLoop(scenario: Scenario, world: LoadedWorld, *,
-                    meshcat: Meshcat | None = None,
-                    artifacts: VisionArtifacts | None = None,
-                    frames: tuple[float, float] | None = None,
-                    frames_dir: Path | None = None,
-                    record_streams: bool = False) -> ClosedLoop:
+def MakeClosedLoop(scenario: Scenario, world: LoadedWorld, *,
+                   meshcat: Meshcat | None = None,
+                   artifacts: VisionArtifacts | None = None,
+                   frames: tuple[float, float] | None = None,
+                   frames_dir: Path | None = None,
+                   record_streams: bool = False) -> ClosedLoop:
     """Validate the schedule, build the station and connect the driver or the brain.
 
     For the brain, ``frames`` = (t0, t1) records dashboard and local-map PNGs
@@ -168,4 +168,3 @@ def _build(b: DiagramBuilder) -> Diagram:
     diagram = b.Build()
     diagram.set_name("closed_loop")
     return diagram
-

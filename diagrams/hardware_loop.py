@@ -50,11 +50,11 @@ def brain_scenario(scenario: Scenario) -> Scenario:
     return scenario if scenario.driver == "autonomous" else replace(scenario, driver="autonomous")
 
 
-def BuildHardwareLoop(scenario: Scenario, world: LoadedWorld, brain_factory: BrainFactory, *,
-                      lcm: DrakeLcmInterface | None = None,
-                      config: HardwareConfig | None = None,
-                      clock: StationClock | None = None,
-                      trace: TimingTrace | None = None) -> HardwareLoop:
+def MakeHardwareLoop(scenario: Scenario, world: LoadedWorld, brain_factory: BrainFactory, *,
+                     lcm: DrakeLcmInterface | None = None,
+                     config: HardwareConfig | None = None,
+                     clock: StationClock | None = None,
+                     trace: TimingTrace | None = None) -> HardwareLoop:
     """The hardware station on ``lcm`` plus the factory's brain, connected by port name.
 
     ``config`` defaults to the scenario's ``hardware`` settings.

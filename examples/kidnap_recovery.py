@@ -15,7 +15,7 @@ import json
 import numpy as np
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop
+from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.training_job import ensure_artifacts
@@ -36,7 +36,7 @@ def main() -> None:
     scenario = load_scenario(None, ["driver=autonomous", f"route={args.route}",
                                     f"random_seed={args.seed}"])
     world = load_world(scenario.world.campus)
-    loop = BuildClosedLoop(scenario, world, artifacts=ensure_artifacts(scenario, world))
+    loop = MakeClosedLoop(scenario, world, artifacts=ensure_artifacts(scenario, world))
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(args.at)
     st = loop.station_system

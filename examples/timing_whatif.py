@@ -11,7 +11,7 @@ import argparse
 import numpy as np
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop
+from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.simulate_job import run_loop
 from beobot_drake.world.loaded_world import load_world
 
@@ -26,7 +26,7 @@ def main() -> None:
         scenario = load_scenario(None, [
             f"duration={args.seconds}", "station.camera.enabled=false",
             f"station.lrf.timing.period={1.0 / hz}", "crowd=high"])
-        loop = BuildClosedLoop(scenario, load_world(scenario.world.campus))
+        loop = MakeClosedLoop(scenario, load_world(scenario.world.campus))
         facts = run_loop(loop, scenario, progress=False)
         rows = [r for r in loop.trace.released("manual_driver") if "laser_scan" in r.sources]
         lat = 1e3 * np.array([r.release_t - r.sources["laser_scan"] for r in rows])

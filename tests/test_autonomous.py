@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop
+from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.topological_map import wrap_angle
 
@@ -22,7 +22,7 @@ BASE = ["driver=autonomous", "oracles=[road,location]", "station.camera.enabled=
 
 def _loop(world, extra: list[str]):
     scenario = load_scenario(None, BASE + extra)
-    loop = BuildClosedLoop(scenario, world)
+    loop = MakeClosedLoop(scenario, world)
     return scenario, loop, make_simulator(loop, scenario)
 
 

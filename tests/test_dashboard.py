@@ -151,7 +151,7 @@ def test_recorder_rejects_a_bad_window_and_needs_bind(world, tmp_path):
 
 
 def _run_loop(world, overlays: list[str], *, out_dir=None, window=None, meshcat=None):
-    """Station + brain + navigation visuals, as BuildClosedLoop wires them."""
+    """Station + brain + navigation visuals, as MakeClosedLoop wires them."""
     scenario = load_scenario(None, overlays)
     route = world.route(scenario.route)
     trace = TimingTrace()

@@ -31,7 +31,7 @@ from beobot_drake.analysis.timing_report import timing_main
 from beobot_drake.cli import main as beobot
 from beobot_drake.config import Scenario, load_scenario
 from beobot_drake.diagrams.brain import AddBrainToBuilder
-from beobot_drake.diagrams.hardware_loop import BuildHardwareLoop, HardwareLoop
+from beobot_drake.diagrams.hardware_loop import HardwareLoop, MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver, SimDriver
 from beobot_drake.hardware.converters import decode_motor_command
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
@@ -92,7 +92,7 @@ def live(world, tmp_path_factory) -> Session:
     ch = scenario.hardware.channels
     driver_bus, station_bus = DrakeLcm("memq://"), DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, driver_bus)
-    loop = BuildHardwareLoop(scenario, world, AddBrainToBuilder, lcm=station_bus)
+    loop = MakeHardwareLoop(scenario, world, AddBrainToBuilder, lcm=station_bus)
     clock = loop.station.clock
     relay = Relay(driver_bus, station_bus, ch.motor_command)
     hw = Simulator(loop.diagram)

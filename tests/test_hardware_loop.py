@@ -14,7 +14,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import load_scenario, periodic
-from beobot_drake.diagrams.hardware_loop import BuildHardwareLoop
+from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.converters import decode_motor_command
 from beobot_drake.hardware.deploy_cli import add_subcommands
@@ -68,7 +68,7 @@ def live(world, tmp_path_factory):
     scenario = load_scenario(None, OVERLAYS)
     bus = DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, bus)
-    loop = BuildHardwareLoop(scenario, world, scan_brain, lcm=bus)
+    loop = MakeHardwareLoop(scenario, world, scan_brain, lcm=bus)
     hw = Simulator(loop.diagram)
     log = tmp_path_factory.mktemp("hw") / "live.lcmlog"
     recorder = Recorder(bus, log, clock=lockstep_clock(hw, loop.station.clock))

@@ -13,7 +13,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantValueSource
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.hardware_loop import BuildHardwareLoop
+from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.hardware_station import MakeHardwareStation
 from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.beobot_lcm import laser_scan_t
@@ -124,8 +124,8 @@ class Rig:
             src = builder.AddSystem(ConstantValueSource(AbstractValue.Make(command)))
             return {}, src.get_output_port()
 
-        self.loop = BuildHardwareLoop(scenario, None, brain, lcm=self.bus, config=self.config,
-                                      clock=self.clock)
+        self.loop = MakeHardwareLoop(scenario, None, brain, lcm=self.bus, config=self.config,
+                                     clock=self.clock)
         self.commands: list[MotorCommand] = []
         self.status = []
         ch = self.config.channels

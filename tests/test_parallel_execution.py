@@ -24,7 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from beobot_drake.analysis.timing import waits
 from beobot_drake.analysis.trace_io import load_trace
 from beobot_drake.config import Latency, Timing, load_scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop
+from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.diagrams.render_process import RenderProcess
 from beobot_drake.simulate_job import SimulateOptions, make_simulator, simulate
 from beobot_drake.systems.compute_pool import ComputePool
@@ -144,7 +144,7 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
     scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false",
                                     "crowd=high", "route=LIBR", "start_offset_m=60",
                                     "sim.executor=inline"])
-    loop = BuildClosedLoop(scenario, world)
+    loop = MakeClosedLoop(scenario, world)
     sim = make_simulator(loop, scenario)
     st = loop.station_system
     rgbd, crowd = st.GetSubsystemByName("camera_rgbd"), st.GetSubsystemByName("crowd")
@@ -168,7 +168,7 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
 
 def test_a_parallel_station_starts_its_render_worker_only_when_run(world) -> None:
     scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false"])
-    loop = BuildClosedLoop(scenario, world)
+    loop = MakeClosedLoop(scenario, world)
     assert scenario.sim.executor == "parallel" and len(loop.station.workers) == 1
     assert loop.station.workers[0].pid is None
     worker = loop.station.workers[0]

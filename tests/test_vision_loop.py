@@ -9,7 +9,7 @@ built into a temporary cache, as ``beobot train`` would.
 import pytest
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.closed_loop import BuildClosedLoop
+from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.simulate_job import _summary, run_loop
 from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.vision_artifacts import artifacts_dir
@@ -23,7 +23,7 @@ def vision_run(world, tmp_path_factory):
     cache = tmp_path_factory.mktemp("artifacts")
     scenario = load_scenario(None, VISION_RUN + [f"localization.training.cache_dir={cache}"])
     artifacts = ensure_artifacts(scenario, world, progress=False)
-    loop = BuildClosedLoop(scenario, world, artifacts=artifacts)
+    loop = MakeClosedLoop(scenario, world, artifacts=artifacts)
     facts = run_loop(loop, scenario, progress=False)
     facts["setup_wall_s"] = 0.0
     return scenario, world, artifacts, loop, _summary(loop, scenario, facts)
@@ -72,7 +72,7 @@ def test_a_manual_drive_is_localized_from_vision(vision_run) -> None:
     manual = load_scenario(None, [*VISION_RUN[1:], "driver=manual", "duration=20",
                                   f"localization.training.cache_dir="
                                   f"{scenario.localization.training.cache_dir}"])
-    loop = BuildClosedLoop(manual, world, artifacts=artifacts)
+    loop = MakeClosedLoop(manual, world, artifacts=artifacts)
     facts = run_loop(loop, manual, progress=False)
     facts["setup_wall_s"] = 0.0
     summary = _summary(loop, manual, facts)

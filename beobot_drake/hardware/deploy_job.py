@@ -21,7 +21,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario, Timing
-from beobot_drake.diagrams.hardware_loop import BrainFactory, BuildHardwareLoop, HardwareLoop
+from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, MakeHardwareLoop
 from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
@@ -84,8 +84,8 @@ def deploy(scenario: Scenario, brain_factory: BrainFactory, options: DeployOptio
     world = load_world(scenario.world.campus)
     bus = DrakeLcm(config.lcm_url)
     clock = StationClock()
-    loop = BuildHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
-                             clock=clock)
+    loop = MakeHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
+                            clock=clock)
     sent = {"commands": 0, "stopped": 0}
 
     def tally(data: bytes) -> None:

@@ -29,7 +29,7 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.hardware_loop import BrainFactory, BuildHardwareLoop, HardwareLoop
+from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, MakeHardwareLoop
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.station_clock import StationClock, wall_utime
@@ -131,8 +131,8 @@ def replay_log(path: str | Path, scenario: Scenario, world: LoadedWorld,
     ch = config.channels
     clock = StationClock(log_origin_utime(path, ch.status))
     bus = DrakeLcm("memq://")
-    loop = BuildHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
-                             clock=clock)
+    loop = MakeHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
+                            clock=clock)
     commands: list[MotorCommand] = []
     bus.Subscribe(ch.motor_command, lambda data: commands.append(
         decode_motor_command(data, ch.motor_command, clock)[0]))
