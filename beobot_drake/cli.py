@@ -86,7 +86,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--video", action="store_true",
                      help="OUT/dashboard.mp4 of the Fig. 16 dashboard, 2 frames per sim "
                           "second: of the --frames window if given, else of the whole run "
-                          "(autonomous driver; about 0.5 s of drawing per frame)")
+                          "(autonomous driver; about 0.5-1 s of drawing per frame)")
     sim.add_argument("--graphviz", metavar="FILE",
                      help="write the closed-loop diagram (station, brain or driver) as "
                           "Graphviz DOT to FILE once it is built, then run as usual; "

@@ -88,7 +88,7 @@ def MakeClosedLoop(scenario: Scenario, world: LoadedWorld, *,
         if scenario.station.lrf.enabled:
             b.Connect(st.GetOutputPort("laser_scan"), driver.GetInputPort("laser_scan"))
         b.Connect(driver.GetOutputPort("motor_command"), st.GetInputPort("motor_command"))
-        log = None
+        log = lz = None
         if manual_localizes(scenario):
             # §4.1: localization is evaluated on routes a person drives.
             localizer = MakeLocalizer(scenario, route, schedule, artifacts=artifacts,

@@ -179,3 +179,16 @@ def test_video_needs_the_brain(tmp_path, capsys):
                  "--set", "manual_driver.localize=false"])
     assert code == 2
     assert "--video" in capsys.readouterr().err
+
+
+def test_a_run_without_localization_exports_the_truth(tmp_path):
+    out = tmp_path / "driven"
+    assert main(["simulate", "--driver", "manual", "--duration", "2", "--export", "tum,mcap",
+                 "--out", str(out), "--no-progress",
+                 "--set", "manual_driver.localize=false"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exports"]["tum"] == ["trajectory_truth.tum"]
+    assert not (out / "trajectory_estimate.tum").exists()
+    counts = summary["exports"]["mcap"]["messages"]
+    assert counts["/localization/pose"] == counts["/odom"] == 0
+    assert counts["/cmd_vel"] == 40 and counts["/scan"] == 40  # the driver's 20 Hz, the LRF
