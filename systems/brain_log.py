@@ -1,15 +1,5 @@
 """Side log of the brain's estimates and decisions, for evaluation only (§4).
 
-.. pydrake_system::
-
-    name: BrainLog
-    input_ports:
-    - location
-    - nav_goal
-    - plan_mode
-    - landmark_match
-    output_ports: []
-
 Samples at ``period`` (30 Hz: §4.1 samples the localization error at 30 Hz)
 the latest location estimate, the goal manager's mode and the planner's
 mode, and keeps each new landmark match with the time MCL could first use it
@@ -27,7 +17,18 @@ from beobot_drake.systems.port_values import read_input
 
 
 class BrainLog(LeafSystem):
-    """Rows (t, location s or NaN, location valid, goal mode, turning, stop, plan mode)."""
+    """Rows (t, location s or NaN, location valid, goal mode, turning, stop, plan mode).
+
+    .. pydrake_system::
+
+        name: BrainLog
+        input_ports:
+        - location
+        - nav_goal
+        - plan_mode
+        - landmark_match
+        output_ports: []
+    """
 
     def __init__(self, period: float) -> None:
         super().__init__()

@@ -4,14 +4,6 @@
 ``CameraSampler`` is the TimedModule that reads its color image at the
 camera's 30 Hz trigger.
 
-.. pydrake_system::
-
-    name: CameraSampler
-    input_ports:
-    - color_image (or robot_state and crowd_state, with a renderer)
-    output_ports:
-    - camera_image
-
 The RgbdSensor renders only when its output is evaluated, so the sampler's
 trigger is the only thing that renders. ``camera_image`` is an ``Image``
 (uint8 (240, 320, 3)) stamped with the trigger (acquisition) time, or ``None``
@@ -92,6 +84,14 @@ class CameraSampler(TimedModule):
     has the renderer draw it: the same frame, but the compute (and so the
     render) may run while the simulator advances, within the camera's
     declared latency (``diagrams/render_process.py``).
+
+    .. pydrake_system::
+
+        name: CameraSampler
+        input_ports:
+        - color_image (or robot_state and crowd_state, with a renderer)
+        output_ports:
+        - camera_image
     """
 
     NAME = "camera"

@@ -1,15 +1,5 @@
 """Pedestrians and service vehicles as a SceneGraph source (DESIGN.md "World", Table I, §4.2).
 
-.. pydrake_system::
-
-    name: CrowdSource
-    input_ports:
-    - robot_state
-    output_ports:
-    - geometry_pose
-    - crowd
-    - crowd_state
-
 ``robot_state`` is the planar pose and world-frame velocity ``[x, y, yaw, vx,
 vy, wz]``. ``geometry_pose`` (a ``FramePoseVector``) goes to
 ``scene_graph.get_source_pose_port(source.source_id)``; ``crowd`` is the
@@ -196,7 +186,18 @@ def _visual(name: str, shape, z: float, label: int,
 
 
 class CrowdSource(LeafSystem):
-    """Moves the crowd pool of ``CrowdModel`` in SceneGraph at 30 Hz (Table I, §4.2)."""
+    """Moves the crowd pool of ``CrowdModel`` in SceneGraph at 30 Hz (Table I, §4.2).
+
+    .. pydrake_system::
+
+        name: CrowdSource
+        input_ports:
+        - robot_state
+        output_ports:
+        - geometry_pose
+        - crowd
+        - crowd_state
+    """
 
     def __init__(self, *, scene_graph: SceneGraph, model: CrowdModel, config: CrowdConfig,
                  seed: int) -> None:

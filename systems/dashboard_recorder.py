@@ -1,21 +1,5 @@
 """Dashboard frame recorder (Fig. 16; Figs. 11/13 local map frames), evaluation only.
 
-.. pydrake_system::
-
-    name: DashboardRecorder
-    input_ports:
-    - camera_image
-    - road_lines
-    - road_estimate
-    - local_map
-    - location
-    - segment_likelihood
-    - landmark_match
-    - ground_truth
-    - plan_debug
-    - particles
-    output_ports: []
-
 Every ``period`` seconds of sim time inside ``window`` = [t0, t1] it reads
 the latest value of each input (any input may be unconnected or still
 empty; ``plan_debug`` is the path planner's last ``PlanDebug`` and
@@ -62,7 +46,24 @@ LOCAL_MAP_TICKS_M = (2.0, 0.5)  # metre tick step of Fig. 13's whole map and its
 
 
 class DashboardRecorder(LeafSystem):
-    """Writes dashboard and local-map PNGs at ``period`` inside ``window`` (see module doc)."""
+    """Writes dashboard and local-map PNGs at ``period`` inside ``window`` (see module doc).
+
+    .. pydrake_system::
+
+        name: DashboardRecorder
+        input_ports:
+        - camera_image
+        - road_lines
+        - road_estimate
+        - local_map
+        - location
+        - segment_likelihood
+        - landmark_match
+        - ground_truth
+        - plan_debug
+        - particles
+        output_ports: []
+    """
 
     def __init__(self, *, out_dir: str | Path, window: tuple[float, float], topo: TopologicalMap,
                  route: Route, period: float = 0.5,

@@ -1,13 +1,5 @@
 """The station's wheel encoders: cumulative ticks read on demand (§3.1).
 
-.. pydrake_system::
-
-    name: WheelEncoders
-    input_ports:
-    - wheel_angles
-    output_ports:
-    - wheel_encoders
-
 The encoders are declared at 80 kHz (§3.1) but not simulated edge by edge:
 ``wheel_encoders`` is computed from the drive's cumulative wheel angles
 (left, right; rad) whenever a consumer evaluates it, stamped with the context
@@ -29,7 +21,16 @@ from beobot_drake.sensors.encoder_model import EncoderModel
 
 
 class WheelEncoders(LeafSystem):
-    """Quantized cumulative wheel ticks with a per-run wheel scale error."""
+    """Quantized cumulative wheel ticks with a per-run wheel scale error.
+
+    .. pydrake_system::
+
+        name: WheelEncoders
+        input_ports:
+        - wheel_angles
+        output_ports:
+        - wheel_encoders
+    """
 
     def __init__(self, *, config: EncoderConfig, seed: int = 0) -> None:
         super().__init__()

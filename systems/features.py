@@ -1,13 +1,5 @@
 """Vision front end module: low-level features, gist and salient regions (§3.1, Figs. 3, 5).
 
-.. pydrake_system::
-
-    name: FeatureExtractor
-    input_ports:
-    - camera_image
-    output_ports:
-    - visual_features
-
 Triggered after each camera frame; Fig. 5 gives the paper's module about
 25 ms (``FeaturesConfig.timing``). ``camera_image`` is a ``messages.Image``;
 ``visual_features`` a ``perception.visual_features.VisualFeatures`` stamped
@@ -25,6 +17,17 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class FeatureExtractor(TimedModule):
+    """Low-level features, gist and salient regions of each camera frame (§3.1).
+
+    .. pydrake_system::
+
+        name: FeatureExtractor
+        input_ports:
+        - camera_image
+        output_ports:
+        - visual_features
+    """
+
     NAME = "features"
     SUBSYSTEM = "localization"
     OUTPUT = "visual_features"

@@ -1,16 +1,5 @@
 """Goal manager module (§3.2.3, last part).
 
-.. pydrake_system::
-
-    name: GoalManager
-    input_ports:
-    - location
-    - road_estimate
-    - odometry
-    - imu
-    output_ports:
-    - nav_goal
-
 Runs at 20 Hz, the rate of the planner it feeds. It reads the latest
 location, road estimate, fused odometry and IMU heading, and publishes the
 intermediate goal, the map heading, turns and the stop; the algorithm is
@@ -28,6 +17,20 @@ from beobot_drake.world.topological_map import Route
 
 
 class GoalManagerSystem(TimedModule):
+    """The intermediate goal, the turns and the stop along the topological path (§3.2.3).
+
+    .. pydrake_system::
+
+        name: GoalManagerSystem
+        input_ports:
+        - location
+        - road_estimate
+        - odometry
+        - imu
+        output_ports:
+        - nav_goal
+    """
+
     NAME = "goal_manager"
     SUBSYSTEM = "navigation"
     OUTPUT = "nav_goal"

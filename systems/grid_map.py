@@ -1,15 +1,5 @@
 """GridMap: the grid occupancy map of §3.2.2 (Eq. 8, Figs. 11, 12) as a TimedModule.
 
-.. pydrake_system::
-
-    name: GridMap
-    input_ports:
-    - laser_scan
-    - odometry
-    - nav_goal
-    output_ports:
-    - local_map
-
 Runs after every LRF scan (20 Hz, under 1 ms, Fig. 12). First it turns the
 map if ``nav_goal.map_heading`` changed (before the first goal, the first
 odometry heading holds). Then it shifts the map by the odometry displacement
@@ -47,6 +37,19 @@ class GridMemory(Immutable):
 
 
 class GridMap(TimedModule):
+    """The grid occupancy map around the robot, from each laser scan (§3.2.2, Eq. 8).
+
+    .. pydrake_system::
+
+        name: GridMap
+        input_ports:
+        - laser_scan
+        - odometry
+        - nav_goal
+        output_ports:
+        - local_map
+    """
+
     NAME = "grid_map"
     SUBSYSTEM = "navigation"
     OUTPUT = "local_map"

@@ -1,13 +1,5 @@
 """Ground truth of the sim station, for evaluation only (never wired to the brain).
 
-.. pydrake_system::
-
-    name: GroundTruthSource
-    input_ports:
-    - robot_state
-    output_ports:
-    - ground_truth
-
 ``GroundTruthLog`` samples it at a fixed rate into a side log for the
 summary metrics (§4: distance, speed, lateral deviation, localization error).
 """
@@ -29,6 +21,17 @@ def ground_truth_from_state(t: float, x: np.ndarray) -> GroundTruth:
 
 
 class GroundTruthSource(LeafSystem):
+    """The robot's true pose and velocity, for evaluation and the oracles.
+
+    .. pydrake_system::
+
+        name: GroundTruthSource
+        input_ports:
+        - robot_state
+        output_ports:
+        - ground_truth
+    """
+
     def __init__(self) -> None:
         super().__init__()
         self.set_name("ground_truth")

@@ -1,13 +1,5 @@
 """The station's IMU (compass + gyro + accelerometer) as a TimedModule (§3, §3.1).
 
-.. pydrake_system::
-
-    name: ImuSensor
-    input_ports:
-    - robot_state
-    output_ports:
-    - imu
-
 ``robot_state`` is ``[x, y, yaw, vx, vy, wz]`` with world-frame velocities.
 At 50 Hz it publishes an ``ImuReading`` stamped with the trigger
 (acquisition) time, or ``None`` before the first release. The planar
@@ -27,7 +19,16 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class ImuSensor(TimedModule):
-    """Biased, noisy heading / yaw rate / accel of the chassis at 50 Hz."""
+    """Biased, noisy heading / yaw rate / accel of the chassis at 50 Hz.
+
+    .. pydrake_system::
+
+        name: ImuSensor
+        input_ports:
+        - robot_state
+        output_ports:
+        - imu
+    """
 
     NAME = "imu"
     SUBSYSTEM = "station"

@@ -1,16 +1,5 @@
 """Salient landmark matching module (§3.1, Figs. 4-5): about 3 s per search, skip when busy.
 
-.. pydrake_system::
-
-    name: LandmarkMatcher
-    input_ports:
-    - visual_features
-    - odometry
-    - location
-    - segment_likelihood
-    output_ports:
-    - landmark_match
-
 Triggered after the features module; a trigger that arrives while a search
 is running is dropped (Fig. 5: 0.33 Hz). The search is
 ``beobot_drake.perception.landmark_matcher.match_landmark``, ordered by the
@@ -54,6 +43,17 @@ class LandmarkMatcher(TimedModule):
     """Outputs ``landmark_match`` (localization.observations.LandmarkMatch).
 
     ``timing`` is ``config.timing`` resolved to a period by the schedule.
+
+    .. pydrake_system::
+
+        name: LandmarkMatcher
+        input_ports:
+        - visual_features
+        - odometry
+        - location
+        - segment_likelihood
+        output_ports:
+        - landmark_match
     """
 
     NAME = "landmark_matcher"

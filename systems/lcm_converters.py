@@ -1,21 +1,5 @@
 """Converter systems between LCM subscribers/publishers and station message ports.
 
-.. pydrake_system::
-
-    name: ReceivedMessage
-    input_ports:
-    - received
-    output_ports:
-    - <output_name>
-
-.. pydrake_system::
-
-    name: MessageEncoder
-    input_ports:
-    - message
-    output_ports:
-    - bytes
-
 ``ReceivedMessage`` unwraps a subscriber's ``Received`` (see
 ``systems/lcm_serializers.py``) to the newest valid message, ``default``
 before the first (and, with a finite ``max_age``, once the newest is older
@@ -35,7 +19,16 @@ from beobot_drake.hardware.inbox import Received
 
 
 class ReceivedMessage(LeafSystem):
-    """``Received`` -> its newest valid message on port ``output_name``."""
+    """``Received`` -> its newest valid message on port ``output_name``.
+
+    .. pydrake_system::
+
+        name: ReceivedMessage
+        input_ports:
+        - received
+        output_ports:
+        - <output_name>
+    """
 
     def __init__(self, *, output_name: str, model_value: object = None, default: object = None,
                  max_age: float = math.inf) -> None:
@@ -58,7 +51,16 @@ class ReceivedMessage(LeafSystem):
 
 
 class MessageEncoder(LeafSystem):
-    """A message port -> the bytes ``encode(value, t)`` returns, for an LCM publisher."""
+    """A message port -> the bytes ``encode(value, t)`` returns, for an LCM publisher.
+
+    .. pydrake_system::
+
+        name: MessageEncoder
+        input_ports:
+        - message
+        output_ports:
+        - bytes
+    """
 
     def __init__(self, *, name: str, encode: Callable[[object, float], bytes],
                  model_value: object = None) -> None:

@@ -1,22 +1,5 @@
 """Camera frames from ``lcmt_image_array`` to ``messages.Image`` via Drake's converter.
 
-.. pydrake_system::
-
-    name: ImageArrayFromBytes
-    input_ports:
-    - received
-    output_ports:
-    - image_array_t
-
-.. pydrake_system::
-
-    name: ColorImageToMessage
-    input_ports:
-    - color_image
-    - received
-    output_ports:
-    - camera_image
-
 The chain is ``LcmSubscriberSystem`` (``InboxSerializer`` with
 ``check_image_array``) -> ``ImageArrayFromBytes`` -> pydrake's
 ``LcmImageArrayToImages`` -> ``ColorImageToMessage``. Only bytes that passed
@@ -37,7 +20,16 @@ from beobot_drake.messages import Image
 
 
 class ImageArrayFromBytes(LeafSystem):
-    """A validated ``RawImageArray`` -> Drake's C++ ``lcmt_image_array`` value."""
+    """A validated ``RawImageArray`` -> Drake's C++ ``lcmt_image_array`` value.
+
+    .. pydrake_system::
+
+        name: ImageArrayFromBytes
+        input_ports:
+        - received
+        output_ports:
+        - image_array_t
+    """
 
     def __init__(self, channel: str) -> None:
         super().__init__()
@@ -54,7 +46,17 @@ class ImageArrayFromBytes(LeafSystem):
 
 
 class ColorImageToMessage(LeafSystem):
-    """Drake's RGBA color image + the frame's stamp -> ``Image`` (RGB)."""
+    """Drake's RGBA color image + the frame's stamp -> ``Image`` (RGB).
+
+    .. pydrake_system::
+
+        name: ColorImageToMessage
+        input_ports:
+        - color_image
+        - received
+        output_ports:
+        - camera_image
+    """
 
     def __init__(self, channel: str, width: int, height: int) -> None:
         super().__init__()

@@ -1,14 +1,5 @@
 """The station's laser range finder as a TimedModule (§3.2.2, §4).
 
-.. pydrake_system::
-
-    name: LaserScanner
-    input_ports:
-    - robot_state
-    - crowd
-    output_ports:
-    - laser_scan
-
 ``robot_state`` is the planar pose and velocity ``[x, y, yaw, vx, vy, wz]``
 (world frame). ``crowd`` is a ``CrowdSnapshot`` (people circles, vehicle
 boxes); unconnected means an empty crowd. Static footprints come from the
@@ -39,7 +30,17 @@ class FootprintQuery(Protocol):
 
 
 class LaserScanner(TimedModule):
-    """Hokuyo UTM-30LX class scan at 20 Hz from a 2-D ray cast (DESIGN.md "LRF")."""
+    """Hokuyo UTM-30LX class scan at 20 Hz from a 2-D ray cast (DESIGN.md "LRF").
+
+    .. pydrake_system::
+
+        name: LaserScanner
+        input_ports:
+        - robot_state
+        - crowd
+        output_ports:
+        - laser_scan
+    """
 
     NAME = "lrf"
     SUBSYSTEM = "station"

@@ -1,14 +1,5 @@
 """ManualDriver: the route-following stand-in for the human driver (§4).
 
-.. pydrake_system::
-
-    name: ManualDriver
-    input_ports:
-    - ground_truth
-    - laser_scan
-    output_ports:
-    - motor_command
-
 Runs at 20 Hz (the motor command rate of DESIGN.md's port table). It reads
 the true pose, as a human driver knows where they are, and the laser scan, to
 wait for people in its way; the algorithm is
@@ -26,6 +17,18 @@ from beobot_drake.world.topological_map import Route
 
 
 class ManualDriver(TimedModule):
+    """Follows the route, as the paper's human driver does (§4).
+
+    .. pydrake_system::
+
+        name: ManualDriver
+        input_ports:
+        - ground_truth
+        - laser_scan
+        output_ports:
+        - motor_command
+    """
+
     NAME = "manual_driver"
     SUBSYSTEM = "driver"
     OUTPUT = "motor_command"

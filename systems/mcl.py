@@ -1,16 +1,5 @@
 """Monte-Carlo localization module (§3.1, Eqs. 1 and 4; Fig. 5 last row) at 30 Hz.
 
-.. pydrake_system::
-
-    name: MonteCarloLocalizer
-    input_ports:
-    - odometry
-    - segment_likelihood
-    - landmark_match
-    output_ports:
-    - location
-    - particles
-
 Fig. 5: the localization module "processes observations from the components
 as soon as they are available"; here it reads the latest value of each input
 at its trigger and applies every new one exactly once (the memory keeps the
@@ -56,7 +45,19 @@ def _new(value, last_stamp: float):
 
 
 class MonteCarloLocalizer(TimedModule):
-    """Particle filter on ``route``; outputs ``location`` (messages.LocationEstimate)."""
+    """Particle filter on ``route``; outputs ``location`` (messages.LocationEstimate).
+
+    .. pydrake_system::
+
+        name: MonteCarloLocalizer
+        input_ports:
+        - odometry
+        - segment_likelihood
+        - landmark_match
+        output_ports:
+        - location
+        - particles
+    """
 
     NAME = "mcl"
     SUBSYSTEM = "localization"

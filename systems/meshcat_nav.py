@@ -1,16 +1,5 @@
 """Live Meshcat view of the navigation state (Figs. 11, 13 and 16 in the 3-D scene).
 
-.. pydrake_system::
-
-    name: MeshcatNav
-    input_ports:
-    - local_map
-    - location
-    - ground_truth
-    - plan_debug
-    - particles
-    output_ports: []
-
 Every ``period`` seconds of sim time (4 Hz by default) it publishes, under
 ``/<prefix>`` of the given Meshcat:
 
@@ -67,7 +56,19 @@ def _cloud(xyz: np.ndarray, rgb: np.ndarray | None = None) -> PointCloud:
 
 
 class MeshcatNav(LeafSystem):
-    """Publishes the local map, the planner's paths and the MCL particles (see module doc)."""
+    """Publishes the local map, the planner's paths and the MCL particles (see module doc).
+
+    .. pydrake_system::
+
+        name: MeshcatNav
+        input_ports:
+        - local_map
+        - location
+        - ground_truth
+        - plan_debug
+        - particles
+        output_ports: []
+    """
 
     def __init__(self, *, meshcat: Meshcat, route: Route, period: float = 0.25,
                  prefix: str = "nav") -> None:

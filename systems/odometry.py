@@ -1,14 +1,5 @@
 """Fused odometry module (§3.1): Kalman filter of wheel encoders and IMU at 15 Hz.
 
-.. pydrake_system::
-
-    name: FusedOdometry
-    input_ports:
-    - wheel_encoders
-    - imu
-    output_ports:
-    - odometry
-
 At each trigger it reads the cumulative encoder ticks (the station computes
 them at the read time, DESIGN.md "Station and brain ports") and the latest
 IMU reading, and publishes ``messages.Odometry``; the algorithm is
@@ -31,7 +22,17 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class FusedOdometry(TimedModule):
-    """Encoders + compass + gyro → heading θ, distance d, x, y, v, ω."""
+    """Encoders + compass + gyro → heading θ, distance d, x, y, v, ω.
+
+    .. pydrake_system::
+
+        name: FusedOdometry
+        input_ports:
+        - wheel_encoders
+        - imu
+        output_ports:
+        - odometry
+    """
 
     NAME = "odometry"
     SUBSYSTEM = "localization"

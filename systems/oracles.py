@@ -1,21 +1,5 @@
 """Oracle road and location modules (named baselines, never the default).
 
-.. pydrake_system::
-
-    name: OracleRoad
-    input_ports:
-    - ground_truth
-    output_ports:
-    - road_estimate
-
-.. pydrake_system::
-
-    name: OracleLocation
-    input_ports:
-    - ground_truth
-    output_ports:
-    - location
-
 They stand in for ``road_heading`` (§3.2.1) and ``mcl`` (§3.1) with the same
 output ports and rates, so the brain wiring is identical; the algorithms are
 ``beobot_drake.oracles``.
@@ -49,7 +33,16 @@ class _Oracle(TimedModule):
 
 
 class OracleRoad(_Oracle):
-    """The road estimate from the truth; ``long_g_m`` is the road config's Eq. 7 long(g)."""
+    """The road estimate from the truth; ``long_g_m`` is the road config's Eq. 7 long(g).
+
+    .. pydrake_system::
+
+        name: OracleRoad
+        input_ports:
+        - ground_truth
+        output_ports:
+        - road_estimate
+    """
 
     NAME = "oracle_road"
     OUTPUT = "road_estimate"
@@ -61,7 +54,16 @@ class OracleRoad(_Oracle):
 
 
 class OracleLocation(_Oracle):
-    """The route location from the truth, where MCL would put it."""
+    """The route location from the truth, where MCL would put it.
+
+    .. pydrake_system::
+
+        name: OracleLocation
+        input_ports:
+        - ground_truth
+        output_ports:
+        - location
+    """
 
     NAME = "oracle_location"
     OUTPUT = "location"

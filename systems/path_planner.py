@@ -1,17 +1,5 @@
 """PathPlanner: A* + elastic band + DWA to the motor command (§3.2.3, Figs. 13-14).
 
-.. pydrake_system::
-
-    name: PathPlanner
-    input_ports:
-    - local_map
-    - nav_goal
-    - odometry
-    output_ports:
-    - motor_command
-    - plan_mode
-    - plan_debug
-
 Triggered by the grid map output (20 Hz) with a 12 ms latency (Fig. 14:
 A* 5 ms, elastic band 1.8 ms, DWA 5 ms). It reads the local map, the goal
 manager's NavGoal and the fused odometry (current v, omega and the pose that
@@ -37,6 +25,21 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class PathPlanner(TimedModule):
+    """A*, elastic band and DWA from the local map to the motor command (§3.2.3).
+
+    .. pydrake_system::
+
+        name: PathPlanner
+        input_ports:
+        - local_map
+        - nav_goal
+        - odometry
+        output_ports:
+        - motor_command
+        - plan_mode
+        - plan_debug
+    """
+
     NAME = "path_planner"
     SUBSYSTEM = "navigation"
     OUTPUT = "motor_command"

@@ -1,13 +1,5 @@
 """Canny edge map module of road recognition (§3.2.1, Fig. 6; 3 ms in Fig. 10).
 
-.. pydrake_system::
-
-    name: RoadCannySystem
-    input_ports:
-    - camera_image
-    output_ports:
-    - edge_map
-
 Triggered after each camera frame; publishes the frame's
 ``perception.road.road_messages.EdgeMap`` (stamped with the frame's
 acquisition time), or nothing before the first frame.
@@ -23,6 +15,17 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadCannySystem(TimedModule):
+    """The Canny edge map of each camera frame (§3.2.1).
+
+    .. pydrake_system::
+
+        name: RoadCannySystem
+        input_ports:
+        - camera_image
+        output_ports:
+        - edge_map
+    """
+
     NAME = "road_canny"
     SUBSYSTEM = "road"
     OUTPUT = "edge_map"

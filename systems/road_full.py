@@ -1,13 +1,5 @@
 """Full road recognition pipeline module (§3.2.1, Fig. 6 top, Eqs. 5-6; 40 ms in Fig. 10).
 
-.. pydrake_system::
-
-    name: RoadFullSystem
-    input_ports:
-    - edge_map
-    output_ports:
-    - road_lines_full
-
 Triggered after each edge map and skipped while busy (40 ms > the 33 ms
 frame period, so it runs every other frame). Publishes the frame's
 ``RoadLines`` (Hough segments, VP voting with the previous VP as the Eq. 6
@@ -26,6 +18,17 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadFullSystem(TimedModule):
+    """Full road recognition: segments, vanishing point, road lines (§3.2.1).
+
+    .. pydrake_system::
+
+        name: RoadFullSystem
+        input_ports:
+        - edge_map
+        output_ports:
+        - road_lines_full
+    """
+
     NAME = "road_full"
     SUBSYSTEM = "road"
     OUTPUT = "road_lines_full"

@@ -1,14 +1,5 @@
 """Road heading module: VP angle + IMU, histogram filter, lateral lock, Eq. 7 (§3.2.1).
 
-.. pydrake_system::
-
-    name: RoadHeadingSystem
-    input_ports:
-    - imu
-    - road_lines
-    output_ports:
-    - road_estimate
-
 Triggered by the IMU (50 Hz, Fig. 10: "the final road heading estimation
 itself is triggered by the IMU output"). Each new ``road_lines`` (by stamp)
 adds one absolute heading to the histogram filter and updates the lateral
@@ -27,6 +18,18 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadHeadingSystem(TimedModule):
+    """The road heading from the vanishing point and the IMU, Eq. 7 (§3.2.1).
+
+    .. pydrake_system::
+
+        name: RoadHeadingSystem
+        input_ports:
+        - imu
+        - road_lines
+        output_ports:
+        - road_estimate
+    """
+
     NAME = "road_heading"
     SUBSYSTEM = "road"
     OUTPUT = "road_estimate"

@@ -1,14 +1,5 @@
 """Road line tracking module (§3.2.1, Fig. 6 bottom, Fig. 8; 5 ms in Fig. 10).
 
-.. pydrake_system::
-
-    name: RoadTrackingSystem
-    input_ports:
-    - edge_map
-    - road_lines_full
-    output_ports:
-    - road_lines
-
 Triggered after each edge map (every frame). Tracks the live road lines into
 the new edge map, and projects a newly released ``road_lines_full`` forward
 through the edge maps that arrived since its frame (by stamp) before merging
@@ -26,6 +17,18 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class RoadTrackingSystem(TimedModule):
+    """Road lines tracked from frame to frame (§3.2.1, Fig. 8).
+
+    .. pydrake_system::
+
+        name: RoadTrackingSystem
+        input_ports:
+        - edge_map
+        - road_lines_full
+        output_ports:
+        - road_lines
+    """
+
     NAME = "road_tracking"
     SUBSYSTEM = "road"
     OUTPUT = "road_lines"

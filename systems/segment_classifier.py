@@ -1,13 +1,5 @@
 """Gist segment classification module (§3.1, Eq. 1; Fig. 5).
 
-.. pydrake_system::
-
-    name: SegmentClassifierSystem
-    input_ports:
-    - visual_features
-    output_ports:
-    - segment_likelihood
-
 Triggered after the features module (Fig. 5: under 1 ms). Reads the frame's
 ``VisualFeatures`` and publishes a ``localization.observations.
 SegmentLikelihood`` (likelihood per graph segment, summing to 1, stamped with
@@ -25,6 +17,17 @@ from beobot_drake.timing_trace import TimingTrace
 
 
 class SegmentClassifierSystem(TimedModule):
+    """The segment likelihood from each frame's gist (§3.1, Eq. 1).
+
+    .. pydrake_system::
+
+        name: SegmentClassifierSystem
+        input_ports:
+        - visual_features
+        output_ports:
+        - segment_likelihood
+    """
+
     NAME = "segment_classifier"
     SUBSYSTEM = "localization"
     OUTPUT = "segment_likelihood"

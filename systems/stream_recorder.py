@@ -1,12 +1,5 @@
 """Side log of message streams at their rates, for exports only (ROS 2 bag, issue 12).
 
-.. pydrake_system::
-
-    name: StreamRecorder
-    input_ports:
-    - (one per ``StreamSpec``, named after it)
-    output_ports: []
-
 Each stream is sampled by its own periodic publish event, at the
 producer's period and half a period after its release, and a message is
 kept when it is a new one (a new object: Drake's copies of an ``Immutable``
@@ -54,7 +47,15 @@ class StreamSpec:
 
 
 class StreamRecorder(LeafSystem):
-    """Keeps every new message of each stream with the time it was seen (module doc)."""
+    """Keeps every new message of each stream with the time it was seen (module doc).
+
+    .. pydrake_system::
+
+        name: StreamRecorder
+        input_ports:
+        - (one per ``StreamSpec``, named after it)
+        output_ports: []
+    """
 
     def __init__(self, specs: list[StreamSpec]) -> None:
         super().__init__()

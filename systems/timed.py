@@ -7,14 +7,6 @@ came from. This is what makes the paper's multi-rate timelines (Figs. 5, 10,
 12, 14; e.g. landmark matching at 0.33 Hz with a 3 s latency, §3.1) run in one
 simulator.
 
-.. pydrake_system::
-
-    name: TimedModule
-    input_ports:
-    - (declared by the subclass)
-    output_ports:
-    - <output_name>
-
 Busy policies: ``skip`` drops a trigger while a result is still in flight;
 ``pipeline`` keeps up to ``max_in_flight`` results in flight and releases them
 in trigger order (FIFO). Fixed latencies are released at ``offset + latency``;
@@ -164,6 +156,14 @@ class TimedModule(LeafSystem):
 
     ``USES_RNG``: the subclass draws from the ``rng`` argument of ``compute``
     (otherwise it receives None, and no generator is made).
+
+    .. pydrake_system::
+
+        name: TimedModule
+        input_ports:
+        - (declared by the subclass)
+        output_ports:
+        - <output_name>
     """
 
     NAME = ""

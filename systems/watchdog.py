@@ -1,16 +1,5 @@
 """The safety watchdog between the brain's motor command and the motors.
 
-.. pydrake_system::
-
-    name: SafetyWatchdog
-    input_ports:
-    - motor_command
-    - estop
-    - <one per monitored sensor port, e.g. laser_scan>
-    output_ports:
-    - motor_command
-    - status
-
 DESIGN.md "Hardware deployment", Safety; the rules are in
 ``beobot_drake/hardware/safety.py``. ``motor_command`` in is the brain's
 ``MotorCommand`` (None before its first, or unconnected: both stop the robot);
@@ -43,7 +32,19 @@ MAX_ERROR_CHARS = 500
 
 
 class SafetyWatchdog(LeafSystem):
-    """Zero velocity on stale required sensors or e-stop; clamp everything else."""
+    """Zero velocity on stale required sensors or e-stop; clamp everything else.
+
+    .. pydrake_system::
+
+        name: SafetyWatchdog
+        input_ports:
+        - motor_command
+        - estop
+        - <one per monitored sensor port, e.g. laser_scan>
+        output_ports:
+        - motor_command
+        - status
+    """
 
     def __init__(self, *, config: WatchdogConfig, limits: CommandLimits,
                  periods: dict[str, float]) -> None:
