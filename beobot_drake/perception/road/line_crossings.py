@@ -15,6 +15,7 @@ Lines are rows (x_bottom, y_bottom, x_support, y_support), as in
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -23,19 +24,39 @@ import numpy as np
 MIN_ANGLE_DEG = 10.0
 
 
+@functools.lru_cache(maxsize=32)
+def _pair_index(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair (i < j) of k lines; cached, the tracker asks for the same few k."""
+    i, j = np.triu_indices(k, k=1)
+    i.flags.writeable = j.flags.writeable = False
+    return i, j
+
+
+def _crossing(lines: np.ndarray,
+              min_angle_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(m, c, v) per well-conditioned pair: one line's x = m y + c and the crossing row v."""
+    p = np.asarray(lines, dtype=float).reshape(-1, 4)
+    if len(p) < 2:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    m = (p[:, 0] - p[:, 2]) / (p[:, 1] - p[:, 3])
+    c = p[:, 2] - m * p[:, 3]
+    i, j = _pair_index(len(p))
+    a = np.arctan(m)
+    apart = np.abs(a[i] - a[j]) >= math.radians(min_angle_deg)
+    i, j = i[apart], j[apart]
+    return m[i], c[i], (c[j] - c[i]) / (m[i] - m[j])
+
+
 def line_crossings(lines: np.ndarray, min_angle_deg: float = MIN_ANGLE_DEG) -> np.ndarray:
     """(N, 2) crossing points (u, v) of every pair of ``lines`` (K, 4) at least
     ``min_angle_deg`` apart in direction."""
-    p = np.asarray(lines, dtype=float).reshape(-1, 4)
-    if len(p) < 2:
-        return np.zeros((0, 2))
-    m = (p[:, 0] - p[:, 2]) / (p[:, 1] - p[:, 3])
-    c = p[:, 2] - m * p[:, 3]
-    i, j = np.triu_indices(len(p), k=1)
-    apart = np.abs(np.arctan(m[i]) - np.arctan(m[j])) >= math.radians(min_angle_deg)
-    i, j = i[apart], j[apart]
-    v = (c[j] - c[i]) / (m[i] - m[j])
-    return np.column_stack([m[i] * v + c[i], v])
+    m, c, v = _crossing(lines, min_angle_deg)
+    return np.column_stack([m * v + c, v])
+
+
+def crossing_rows(lines: np.ndarray, min_angle_deg: float = MIN_ANGLE_DEG) -> np.ndarray:
+    """The rows of ``line_crossings`` only (what the VP row filter needs)."""
+    return _crossing(lines, min_angle_deg)[2]
 
 
 def crossing_vp(lines: np.ndarray,
