@@ -21,7 +21,9 @@ Exit status 0 when both pass, 1 when one does not, 2 when the browser fails.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -141,12 +143,17 @@ def screenshot(browser: str, page: Path, png: Path, budget_ms: int,
     png.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
         cmd = chromium_command(browser, page, png, Path(profile), budget_ms)
+        # Its own process group, so a timeout ends the GPU and renderer processes too.
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True, start_new_session=True)
         try:
-            run = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+            _, stderr = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
             return f"{browser} took over {timeout:.0f} s"
     if not png.is_file():
-        return f"{browser} wrote no screenshot (exit {run.returncode})\n{run.stderr[-2000:]}"
+        return f"{browser} wrote no screenshot (exit {proc.returncode})\n{stderr[-2000:]}"
     return None
 
 
