@@ -17,8 +17,11 @@ $(STAMP): pyproject.toml scripts/ensure_system_libs.sh
 run: $(STAMP)
 	$(BIN)/beobot simulate --driver autonomous --route ATHL --frames 134:138 --out $(OUT)
 
+# One xdist worker per core. loadfile keeps a file on one worker, so its module fixtures
+# (training drives, lockstep sessions) are built once; tests/conftest.py orders the files
+# longest first by the last run's times, and --no-loadscope-reorder keeps that order.
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run --out $(OUT)/bench.json
