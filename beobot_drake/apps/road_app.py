@@ -10,10 +10,11 @@ it, the scenario's road settings (a level camera: the principal row) and a
 
 - ``road.csv``: one row per frame: frame (file name, or index in a video),
   stamp (s), vp_u, vp_v (the input image's own pixels, empty without a VP),
-  heading (rad, CCW, relative to the camera's first orientation: footage has
-  no IMU; empty until the histogram filter is stable), lateral (m, + left of
-  the lock), confidence, n_lines, lines (``x_bottom y_bottom x_support
-  y_support`` per line in input pixels, ``;``-separated), ms (wall time of
+  heading (rad, CCW, the filtered road direction relative to the camera
+  axis: footage has no IMU; empty until the histogram filter is stable),
+  lateral (m at ``road.heading.mm_per_px``, + left of the lock), confidence,
+  n_lines, lines (``x_bottom y_bottom x_support y_support`` per line in input
+  pixels, ``;``-separated), ms (wall time of
   edges + full recognition + tracking);
 - ``road.mp4``: the frames with the horizon, the road lines, the VP and the
   lateral stub drawn (Fig. 16, lower left), at the input's aspect ratio;

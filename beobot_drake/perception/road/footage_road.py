@@ -7,8 +7,10 @@ estimator (histogram filter and lateral lock, Eq. 7). Off-line there is no
 40 ms deadline (Fig. 10), so the full pipeline runs on every frame and its
 result joins the tracker on that same frame (no forward projection is
 needed); the output is the tracker's, as in the diagram. Footage has no
-IMU: the estimator gets a fixed heading of 0, so ``heading`` is the road
-direction relative to the camera's first orientation.
+IMU: the estimator gets a constant heading of 0, so ``heading`` is the
+filtered road direction relative to the camera axis (with Eq. 7's lateral
+term), and ``lateral`` is in metres only for a camera like the paper's
+(``road.heading.mm_per_px``).
 """
 
 from __future__ import annotations
