@@ -17,7 +17,7 @@ from beobot_drake.analysis.dashboard import (
     draw_dashboard,
     segment_mass,
 )
-from beobot_drake.config import load_scenario, periodic
+from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.brain import MakeBrain
 from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.diagrams.robot import set_start_pose
@@ -27,11 +27,9 @@ from beobot_drake.localization.observations import SegmentLikelihood
 from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate
 from beobot_drake.navigation.local_map import UNKNOWN, LocalMap
 from beobot_drake.navigation.path_planner import PlanDebug
-from beobot_drake.navigation.planner_config import PlannerConfig
 from beobot_drake.perception.road.road_messages import RoadLines
 from beobot_drake.station_ports import SENSOR_PORTS
 from beobot_drake.systems.dashboard_recorder import DashboardRecorder
-from beobot_drake.systems.path_planner import PathPlanner
 from beobot_drake.timing_trace import TimingTrace
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -139,15 +137,15 @@ def test_segment_mass_sums_particle_weight_per_route_segment(world):
     assert sum(mass.values()) == pytest.approx(1.0)
 
 
-def test_recorder_rejects_a_bad_window_and_needs_bind(world, tmp_path):
+def test_recorder_rejects_a_bad_window_and_draws_what_is_connected(world, tmp_path):
     route = world.route("ATHL")
     with pytest.raises(ValueError, match="window"):
         DashboardRecorder(out_dir=tmp_path, window=(2.0, 1.0), topo=world.topo, route=route)
-    planner = PathPlanner(config=PlannerConfig(), timing=periodic(20.0))
     recorder = DashboardRecorder(out_dir=tmp_path, window=(0.0, 1.0), topo=world.topo,
-                                 route=route, planner=planner)
-    with pytest.raises(RuntimeError, match="bind"):
-        recorder.snapshot(recorder.CreateDefaultContext())
+                                 route=route)
+    # The planner's plan and MCL's particles are inputs like the others: unconnected, none.
+    snap = recorder.snapshot(recorder.CreateDefaultContext())
+    assert snap.plan is None and len(snap.particles_xy) == 0 and snap.camera_rgb is None
 
 
 def _run_loop(world, overlays: list[str], *, out_dir=None, window=None, meshcat=None):
