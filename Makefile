@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench replay-check lint clean
 
 $(STAMP): pyproject.toml scripts/ensure_system_libs.sh
 	./scripts/ensure_system_libs.sh
@@ -23,8 +23,17 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -n auto --dist loadfile --no-loadscope-reorder
 
-bench: $(STAMP)
+bench: $(STAMP) replay-check
 	$(BIN)/python -m benchmarks.run --out $(OUT)/bench.json
+
+# The Meshcat replay opened in a real browser (Debian's Chromium, installed here if
+# missing: about 75 s, too long for every CI run) must show the campus and the robot.
+replay-check: $(STAMP)
+	command -v chromium >/dev/null || (apt-get update -q && apt-get install -y -q chromium)
+	$(BIN)/beobot simulate --driver manual --set manual_driver.localize=false \
+		--set station.camera.enabled=false --duration 5 --no-progress \
+		--record $(OUT)/replay.html --out $(OUT)/replay_run > /dev/null
+	$(BIN)/python scripts/check_replay_browser.py $(OUT)/replay.html --png $(OUT)/replay.png
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
