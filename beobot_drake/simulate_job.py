@@ -41,7 +41,7 @@ from beobot_drake.export_job import (
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.systems.compute_pool import ComputePool
-from beobot_drake.systems.timed import attach_pool
+from beobot_drake.systems.timed import TimedModule, attach_pool
 from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.world.loaded_world import load_world
 
@@ -167,6 +167,10 @@ def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
                 break
     finally:
         bar.close()
+    # The computes still in flight at the stop: what they publish belongs in the trace.
+    for system in leaf_systems(loop.diagram):
+        if isinstance(system, TimedModule):
+            system.settle(system.GetMyContextFromRoot(root))
     wall, main_cpu = time.perf_counter() - start, _cpu_s() - cpu0
     cpu = main_cpu + loop.station.worker_cpu_s() - worker_cpu0
     return {"sim_time_s": t, "wall_time_s": wall, "rtf": t / max(wall, 1e-9),

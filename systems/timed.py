@@ -247,6 +247,13 @@ class TimedModule(LeafSystem):
             name, lambda: Value[object](model_value), calc,
             prerequisites_of_calc={self.abstract_state_ticket(self._mem)})
 
+    def settle(self, context) -> None:
+        """Wait for every compute still in flight in ``context`` (the end of a run), so that
+        the trace records what each one published, as an inline run does."""
+        for _, _, entry in context.get_abstract_state(self._queue).get_value().entries:
+            _settled(entry)
+        self.memory_in(context)
+
     def memory_in(self, context) -> object:
         """The module's memory in ``context`` (a compute in flight is waited for)."""
         return _settled_memory(context.get_abstract_state(self._mem).get_value())

@@ -78,7 +78,10 @@ def _run_counter(timing: Timing, pool: ComputePool | None, sleep_s: float):
     b.Connect(counter.get_output_port(0), reader.GetInputPort("out"))
     diagram = b.Build()
     assert attach_pool([counter, reader], pool) == (["counter"] if pool else [])
-    Simulator(diagram).AdvanceTo(1.0)
+    sim = Simulator(diagram)
+    sim.AdvanceTo(1.02)  # a None result is in flight at the stop (the trigger at 1.0)
+    # At the stop some computes are in flight: settled, they record what they published.
+    counter.settle(counter.GetMyContextFromRoot(sim.get_context()))
     rows = [(r.module, r.seq, r.trigger_t, r.release_t, r.status, r.latency_s, r.inputs,
              r.sources) for r in trace.rows]
     return rows, seen, trace
