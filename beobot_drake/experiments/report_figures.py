@@ -11,6 +11,7 @@ function returns the PNG's path, or None when no run has the data.
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -58,7 +59,9 @@ def _box(ax, groups: list[tuple[str, list[float], str]], ylabel: str) -> None:
 
 
 def _save(fig, path: Path, title: str) -> Path:
-    fig.suptitle(title, fontsize=10)
+    # Wrapped to the figure's width: a sweep's title (metric, key, route) runs long.
+    width = max(30, int(fig.get_figwidth() * 12))
+    fig.suptitle(textwrap.fill(title, width), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
