@@ -47,19 +47,20 @@ class ScenarioError(ValueError):
 class CameraConfig:
     """Front camera, 320x240, 60 deg lens, 30 Hz (§3.2.1, §4).
 
-    The latency is the camera's own: a frame exposed at the trigger reaches
-    the brain 30 ms later (exposure, readout and the USB/FireWire transfer of a
-    320x240 frame: about one frame period at 30 Hz, kept just under it so the
-    release precedes the next trigger). It is what lets the render run while
-    the simulator advances (``sim.executor: parallel``). ``latency.mean=0``
-    is an ideal camera, the behaviour before the latency was declared.
+    ``timing.latency`` is the camera's own delay from exposure to delivery. A
+    real USB/FireWire camera of the Beobot class has about one frame (e.g.
+    ``latency.mean=0.03``), and with a latency the frame renders in a worker
+    process while the simulator advances (``sim.executor: parallel``). The
+    default stays the ideal camera (0, rendered at the trigger): the brain was
+    tuned with it, and with 30 ms it drove off the road on ATHL in both seeds
+    tried (README "Parallel execution").
     """
 
     enabled: bool = True
     width: int = 320
     height: int = 240
     fov_deg: float = 60.0
-    timing: Timing = field(default_factory=lambda: periodic(30.0, latency=0.030))
+    timing: Timing = field(default_factory=lambda: periodic(30.0))
 
 
 @dataclass

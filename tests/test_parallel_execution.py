@@ -31,6 +31,8 @@ from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.systems.timed import TimedModule, attach_pool
 from beobot_drake.timing_trace import TimingTrace
 
+# A real camera's delay (about one frame): with it the camera renders in a worker process.
+CAMERA_LATENCY = "station.camera.timing.latency.mean=0.03"
 # Wall-clock facts of a run: they may differ, nothing else may.
 WALL_FIELDS = {"wall_time_s", "rtf", "setup_wall_s", "cpu_s", "cpu_s_per_sim_s",
                "peak_rss_mb", "worker_peak_rss_mb", "executor", "parallel_modules", "waits"}
@@ -170,7 +172,10 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
 
 
 def test_a_parallel_station_starts_its_render_worker_only_when_run(world) -> None:
-    scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false"])
+    ideal = load_scenario(None, ["driver=manual", "manual_driver.localize=false"])
+    assert MakeClosedLoop(ideal, world).station.workers == ()  # no latency: at the trigger
+    scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false",
+                                    CAMERA_LATENCY])
     loop = MakeClosedLoop(scenario, world)
     assert scenario.sim.executor == "parallel" and len(loop.station.workers) == 1
     assert loop.station.workers[0].pid is None
@@ -192,11 +197,12 @@ def _trace_rows(path: Path) -> list[dict]:
 
 
 def test_inline_and_parallel_autonomous_runs_are_identical(world, tmp_path) -> None:
-    """20 s of the whole vision loop, camera on: the same trace and summary either way."""
+    """20 s of the whole vision loop, camera on with a latency (so it renders in the worker
+    process): the same trace and summary either way."""
     runs = {}
     for executor in ("inline", "parallel"):
         scenario = load_scenario(None, ["driver=autonomous", "route=ATHL", "duration=20",
-                                        f"sim.executor={executor}"])
+                                        CAMERA_LATENCY, f"sim.executor={executor}"])
         out = tmp_path / executor
         runs[executor] = simulate(scenario, SimulateOptions(out=str(out), progress=False))
         assert runs[executor]["executor"] == executor
@@ -235,7 +241,7 @@ def _alive(pid: int) -> bool:
 
 def test_sigterm_to_a_parallel_run_leaves_no_worker_behind(tmp_path) -> None:
     cmd = [sys.executable, "-m", "beobot_drake.cli", "simulate", "--driver", "manual",
-           "--set", "manual_driver.localize=false", "--duration", "120",
+           "--set", "manual_driver.localize=false", "--set", CAMERA_LATENCY, "--duration", "120",
            "--out", str(tmp_path / "run")]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
