@@ -183,7 +183,8 @@ class SimConfig:
     latency is at least ``parallel_min_latency`` on ``compute_threads`` worker
     threads, and the camera render (when the camera has a latency) in a worker
     process; ``inline`` runs everything on the simulator's thread. Both give
-    the same run.
+    the same run. ``inline`` is the default because on the 2-core host it was
+    as fast and used less CPU (README "Parallel execution").
     """
 
     integrator: str = "runge_kutta3"
@@ -191,7 +192,7 @@ class SimConfig:
     accuracy: float = 1e-3
     collision_period: float = 0.05
     ground_truth_period: float = 1.0 / 30.0
-    executor: str = "parallel"
+    executor: str = "inline"
     compute_threads: int = 6
     parallel_min_latency: float = 0.004
 

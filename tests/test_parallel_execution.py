@@ -172,10 +172,10 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
 
 
 def test_a_parallel_station_starts_its_render_worker_only_when_run(world) -> None:
-    ideal = load_scenario(None, ["driver=manual", "manual_driver.localize=false"])
+    parallel = ["driver=manual", "manual_driver.localize=false", "sim.executor=parallel"]
+    ideal = load_scenario(None, parallel)
     assert MakeClosedLoop(ideal, world).station.workers == ()  # no latency: at the trigger
-    scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false",
-                                    CAMERA_LATENCY])
+    scenario = load_scenario(None, [*parallel, CAMERA_LATENCY])
     loop = MakeClosedLoop(scenario, world)
     assert scenario.sim.executor == "parallel" and len(loop.station.workers) == 1
     assert loop.station.workers[0].pid is None
@@ -241,7 +241,8 @@ def _alive(pid: int) -> bool:
 
 def test_sigterm_to_a_parallel_run_leaves_no_worker_behind(tmp_path) -> None:
     cmd = [sys.executable, "-m", "beobot_drake.cli", "simulate", "--driver", "manual",
-           "--set", "manual_driver.localize=false", "--set", CAMERA_LATENCY, "--duration", "120",
+           "--set", "manual_driver.localize=false", "--set", CAMERA_LATENCY,
+           "--set", "sim.executor=parallel", "--duration", "120",
            "--out", str(tmp_path / "run")]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
