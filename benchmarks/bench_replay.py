@@ -18,12 +18,12 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import load_scenario
-from beobot_drake.diagrams.brain import AddBrainToBuilder
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.hardware.record_replay import Recorder, replay_log
 from beobot_drake.simulate_job import make_simulator
+from beobot_drake.training_job import AddTrainedBrainToBuilder
 from beobot_drake.world.loaded_world import load_world
 
 TARGET_SPEEDUP = 2.0
@@ -36,7 +36,7 @@ def _record(log: Path, sim_seconds: float) -> None:
     world = load_world(scenario.world.campus)
     bus = DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, bus)
-    loop = MakeHardwareLoop(scenario, world, AddBrainToBuilder, lcm=bus)
+    loop = MakeHardwareLoop(scenario, world, AddTrainedBrainToBuilder, lcm=bus)
     hw = Simulator(loop.diagram)
     recorder = Recorder(bus, log, clock=lockstep_clock(hw, loop.station.clock))
     hw.Initialize()
@@ -50,7 +50,7 @@ def run(sim_seconds: float = 10.0) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "live.lcmlog"
         _record(log, sim_seconds)
-        report = replay_log(log, scenario, world, AddBrainToBuilder)
+        report = replay_log(log, scenario, world, AddTrainedBrainToBuilder)
     return {"replay_sim_s": report.sim_time_s, "replay_wall_s": report.wall_time_s,
             "replay_speedup": report.speedup, "replay_motor_commands": len(report.commands),
             "replay_target_speedup": TARGET_SPEEDUP}

@@ -107,10 +107,10 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_experiment_parsers(sub)
     _add_road_parsers(sub)
 
-    from beobot_drake.diagrams.brain import AddBrainToBuilder
     from beobot_drake.hardware.deploy_cli import add_subcommands
+    from beobot_drake.training_job import AddTrainedBrainToBuilder
 
-    add_subcommands(sub, AddBrainToBuilder)
+    add_subcommands(sub, AddTrainedBrainToBuilder)
     return parser
 
 

@@ -14,13 +14,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.systems.framework import DiagramBuilder
 from tqdm import tqdm
 
 from beobot_drake.config import Scenario
+from beobot_drake.diagrams.brain import AddBrainToBuilder
 from beobot_drake.perception.front_end import compute_visual_features
 from beobot_drake.perception.landmark_database import LandmarkDatabase, build_landmark_database
 from beobot_drake.perception.segment_classifier import train
 from beobot_drake.perception.training_frames import render_route_frames, route_poses
+from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.vision_artifacts import (
     VisionArtifacts,
     artifacts_dir,
@@ -82,3 +85,13 @@ def _train_into(directory: Path, scenario: Scenario, world: LoadedWorld, *,
                 "segments": list(classifier.segment_ids), "lighting": tr.lighting,
                 "spacing_m": tr.spacing_m, "train_wall_s": round(time.perf_counter() - start, 1)}
     return save_artifacts(directory, classifier, landmarks, manifest)
+
+
+def AddTrainedBrainToBuilder(builder: DiagramBuilder, scenario: Scenario, world: LoadedWorld,
+                             trace: TimingTrace | None):
+    """The hardware loop's ``BrainFactory``: ``AddBrainToBuilder`` with the vision artifacts
+    trained first (once, cached) when vision localization needs them."""
+    artifacts = None
+    if "location" not in scenario.oracles and scenario.station.camera.enabled:
+        artifacts = ensure_artifacts(scenario, world)
+    return AddBrainToBuilder(builder, scenario, world, trace, artifacts)

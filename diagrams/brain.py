@@ -108,21 +108,17 @@ def _wire(name: str, mods: dict[str, LeafSystem], inputs: set[str]) -> Brain:
 
 
 def AddBrainToBuilder(builder: DiagramBuilder, scenario: Scenario, world: LoadedWorld,
-                      trace: TimingTrace | None):
-    """The hardware loop's brain factory: the same brain, added to ``builder``.
+                      trace: TimingTrace | None, artifacts: VisionArtifacts | None = None):
+    """The hardware loop's brain: the same brain, added to ``builder``.
 
     Returns (station port name -> brain input port, motor_command output
-    port), the ``BrainFactory`` contract of ``diagrams/hardware_loop.py``.
-    Trains the vision artifacts first if vision localization needs them.
+    port). ``artifacts`` are the trained vision artifacts vision localization
+    needs; the ``BrainFactory`` of ``diagrams/hardware_loop.py`` that trains
+    them first is ``training_job.AddTrainedBrainToBuilder``.
     """
     if "ground_truth" in _inputs_needed(scenario):
         raise ValueError(f"oracles = {scenario.oracles!r}: oracles read the simulator's "
                          "ground truth and cannot run on a hardware station")
-    from beobot_drake.training_job import ensure_artifacts
-
-    artifacts = None
-    if "location" not in scenario.oracles and scenario.station.camera.enabled:
-        artifacts = ensure_artifacts(scenario, world)
     brain = MakeBrain(scenario, world.route(scenario.route), scenario_schedule(scenario),
                       artifacts=artifacts, trace=trace)
     system = builder.AddSystem(brain.diagram)

@@ -17,37 +17,24 @@ register it with SceneGraph, not with ``plant.RegisterCollisionGeometry``.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Box, GeometryId, GeometryInstance, ProximityProperties, SceneGraph
+from pydrake.geometry import Box, GeometryInstance, ProximityProperties, SceneGraph
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, ModelInstanceIndex, PlanarJoint, RigidBody
+from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import Context
 
 from beobot_drake.config import DriveConfig
 from beobot_drake.models import model_path
+from beobot_drake.systems.beobot_handles import BeobotHandles
 
 BEOBOT_SDF = model_path("beobot2.sdf")
 MODEL_NAME = "beobot2"
 CHASSIS = "chassis"
 PLANAR_JOINT = "planar"
 FOOTPRINT = "footprint"
-
-
-@dataclass(frozen=True)
-class BeobotHandles:
-    """What the station builders need from the parsed robot."""
-
-    model_instance: ModelInstanceIndex
-    body: RigidBody
-    camera_frame: Frame
-    lrf_frame: Frame
-    planar_joint: PlanarJoint
-    # The footprint box's proximity geometry (SceneGraph name "beobot2::footprint").
-    footprint: GeometryId
 
 
 def _floats(element: ET.Element | None, what: str, count: int) -> list[float]:

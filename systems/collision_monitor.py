@@ -10,7 +10,7 @@ from pydrake.geometry import GeometryId, QueryObject, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, State
 
-from beobot_drake.diagrams.robot import BeobotHandles
+from beobot_drake.systems.beobot_handles import BeobotHandles
 from beobot_drake.world.collision_log import CollisionLog, Contact
 
 

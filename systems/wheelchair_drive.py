@@ -16,9 +16,9 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import MatrixGain
 
 from beobot_drake.config import DriveConfig
-from beobot_drake.diagrams.robot import BeobotHandles
 from beobot_drake.messages import MotorCommand
 from beobot_drake.plant import drive_model as dm
+from beobot_drake.systems.beobot_handles import BeobotHandles
 
 # Continuous state layout.
 _LAG_L, _LAG_R, _BATTERY, _ANGLE_L, _ANGLE_R = range(5)

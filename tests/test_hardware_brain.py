@@ -1,6 +1,7 @@
 """The real navigation brain on the hardware station (issue 6), against the sim driver over memq.
 
-The brain is ``diagrams/brain.py``'s ``AddBrainToBuilder``, the factory ``beobot
+The brain is ``diagrams/brain.py``'s ``AddBrainToBuilder`` (trained by
+``training_job.AddTrainedBrainToBuilder``), the factory ``beobot
 deploy`` and ``beobot replay`` use. The camera is off on both sides
 (``station.camera.enabled=false``): the sim driver publishes no ``CAMERA``
 and the station has no ``camera_image`` port, so no vision artifacts are
@@ -30,7 +31,6 @@ from pydrake.systems.analysis import Simulator
 from beobot_drake.analysis.timing_report import timing_main
 from beobot_drake.cli import main as beobot
 from beobot_drake.config import Scenario, load_scenario
-from beobot_drake.diagrams.brain import AddBrainToBuilder
 from beobot_drake.diagrams.hardware_loop import HardwareLoop, MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver, SimDriver
 from beobot_drake.hardware.converters import decode_motor_command
@@ -40,6 +40,7 @@ from beobot_drake.hardware.safety_messages import STATE_OK, STATE_STALE, Watchdo
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import MotorCommand
 from beobot_drake.simulate_job import make_simulator
+from beobot_drake.training_job import AddTrainedBrainToBuilder
 
 OVERLAYS = ["driver=autonomous", "station.camera.enabled=false", "route=ATHL", "crowd=low",
             "random_seed=2"]
@@ -92,7 +93,7 @@ def live(world, tmp_path_factory) -> Session:
     ch = scenario.hardware.channels
     driver_bus, station_bus = DrakeLcm("memq://"), DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, driver_bus)
-    loop = MakeHardwareLoop(scenario, world, AddBrainToBuilder, lcm=station_bus)
+    loop = MakeHardwareLoop(scenario, world, AddTrainedBrainToBuilder, lcm=station_bus)
     clock = loop.station.clock
     relay = Relay(driver_bus, station_bus, ch.motor_command)
     hw = Simulator(loop.diagram)

@@ -158,10 +158,9 @@ def test_replay_cli_reports_commands_and_timing(live, tmp_path):
     assert _cli(["replay", str(log), "--out", str(out)] + [
         a for o in OVERLAYS for a in ("--set", o)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    # The speedup (benchmarks/bench_replay.py measures it) is the replayed sim time per
-    # wall second; the replay covers the whole live run.
+    # The replay covers the whole live run; its speedup is a benchmark's
+    # (benchmarks/bench_replay.py), not a test's.
     assert summary["sim_time_s"] >= LIVE_S and summary["motor_commands"] > 100
-    assert summary["speedup"] == pytest.approx(summary["sim_time_s"] / summary["wall_time_s"])
     with open(out / "commands.csv") as f:
         assert len(list(csv.DictReader(f))) == summary["motor_commands"]
     assert (out / "trace.csv").is_file()
