@@ -126,11 +126,12 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
         if scenario.sim.executor == "parallel":
             pool = stack.enter_context(ComputePool(
                 scenario.sim.compute_threads, min_latency=scenario.sim.parallel_min_latency))
-        parallel = attach_pool(leaf_systems(loop.diagram), pool)
+        leaves = leaf_systems(loop.diagram)
+        parallel = attach_pool(leaves, pool)
         try:
             facts = _advance(loop, scenario, progress)
         finally:
-            attach_pool(leaf_systems(loop.diagram), None)
+            attach_pool(leaves, None)
         facts["executor"] = scenario.sim.executor
         facts["parallel_modules"] = parallel
         facts["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

@@ -116,6 +116,14 @@ def _settled(value: object) -> object:
     return value.settle().value if isinstance(value, _Pending) else value
 
 
+def _settled_entries(entries: tuple) -> tuple:
+    """``entries`` with every pending compute settled and the None results dropped."""
+    if not any(isinstance(e[2], _Pending) for e in entries):
+        return entries  # the inline case: nothing in flight to wait for
+    out = tuple((r, s, _settled(v)) for r, s, v in entries)
+    return tuple(e for e in out if e[2] is not None)
+
+
 class _Queue:
     """The in-flight state: next trigger seq and entries ``(release_t, seq, output value)``.
 
@@ -139,10 +147,6 @@ class _Queue:
             return self
         return _Queue(self.seq, copy.deepcopy(self.entries, memo))
 
-    def settled(self) -> tuple:
-        """The entries with every pending compute settled and the None results dropped."""
-        out = tuple((r, s, _settled(v)) for r, s, v in self.entries)
-        return tuple(e for e in out if e[2] is not None)
 
 
 class TimedModule(LeafSystem):
@@ -372,7 +376,7 @@ class TimedModule(LeafSystem):
         # Whether the module is busy, and the memory the next compute starts from,
         # depend on the computes still in flight: settle them (the identity of
         # inline and parallel runs rests on it).
-        queue = _Queue(seq, queue).settled()
+        queue = _settled_entries(queue)
         name = self.get_name()
         row = TraceRow(module=name, subsystem=self.subsystem, output=self.output_name,
                        seq=seq, trigger_t=t, status="pending")
