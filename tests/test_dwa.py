@@ -127,6 +127,19 @@ def test_window_respects_acceleration_speed_and_turn_limits():
         assert len(cmds) >= 20
 
 
+def test_a_measured_speed_beyond_the_top_speed_commands_at_most_the_top_speed():
+    # Odometry glitches report speeds the drive cannot reach; the window then
+    # lies wholly beyond the limit and used to be returned unclamped.
+    dw = DynamicWindow(ROBOT, CFG)
+    none = np.zeros((0, 2))
+    for v0, w0 in [(1.5, 0.0), (2.0, 0.0), (1.5, 0.4)]:
+        cmds = dw.candidates(v0, w0, (ROBOT.top_speed, 0.0))
+        wheels = np.abs(cmds[:, :1] + np.array([[-1.0, 1.0]]) * cmds[:, 1:] * ROBOT.half_track)
+        assert np.all(wheels <= ROBOT.top_speed + 1e-9)
+        res = dw.choose(none, v0, w0, (ROBOT.top_speed, 0.0), 0.0, 0.0, 0.8)
+        assert res.v <= ROBOT.top_speed + 1e-9
+
+
 def test_predicted_wheels_follow_the_lag_over_the_delay():
     dw = DynamicWindow(ROBOT, CFG)
     for v0, w0, prev in [(0.0, 0.0, (0.89, 0.0)), (0.6, 0.4, (0.0, -1.0))]:

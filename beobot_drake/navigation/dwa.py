@@ -172,13 +172,15 @@ class DynamicWindow:
                    previous: tuple[float, float]) -> np.ndarray:
         """Commands (C, 2) of (v, omega) in the dynamic window; v >= 0 (no reversing, §3.2.3).
 
-        Yaw rates beyond ``max_omega`` are clipped to it.
+        Yaw rates beyond ``max_omega`` are clipped to it. A wheel measured
+        faster than the top speed (an odometry glitch) gets the top speed as
+        its only target: the window then lies wholly beyond the limit.
         """
         r, cfg = self.robot, self.config
         span = r.max_wheel_accel * r.motor_time_constant
         axes = []
         for w in self.predicted_wheels(v0, omega0, previous):
-            lo, hi = max(w - span, -r.top_speed), min(w + span, r.top_speed)
+            lo, hi = np.clip([w - span, w + span], -r.top_speed, r.top_speed)
             axes.append(np.linspace(lo, hi, cfg.wheel_samples) if hi > lo else np.array([lo]))
         wl, wr = (a.ravel() for a in np.meshgrid(*axes, indexing="ij"))
         om = np.clip((wr - wl) / (2.0 * r.half_track), -cfg.max_omega, cfg.max_omega)
