@@ -19,7 +19,11 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from beobot_drake.hardware.hardware_config import HardwareConfig, validate_hardware
-from beobot_drake.localization.localization_config import MclConfig, OdometryConfig
+from beobot_drake.localization.localization_config import (
+    MclConfig,
+    OdometryConfig,
+    validate_mcl_config,
+)
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.grid_config import GridMapConfig
 from beobot_drake.navigation.planner_config import PlannerConfig
@@ -27,6 +31,7 @@ from beobot_drake.oracles import ORACLES
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
 from beobot_drake.perception.landmark_config import LandmarkConfig
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
+from beobot_drake.strict_yaml import safe_load_unique
 
 # Latency, Timing and periodic are re-exported: modules configure timing from here.
 from beobot_drake.timing_config import BUSY_POLICIES, LATENCY_KINDS, Timing, periodic
@@ -173,6 +178,9 @@ class WorldConfig:
 
 
 SIM_EXECUTORS = ("parallel", "inline")
+# Seeds feed 32-bit generators (Drake's RandomGenerator, NumPy's SeedSequence
+# words) after per-module offsets; 2**31 leaves room for those.
+SEED_LIMIT = 2**31
 
 
 @dataclass
@@ -255,7 +263,7 @@ def load_scenario(path: str | Path | None = None, overlays: list[str] | None = N
         path = Path(path)
         if not path.is_file():
             raise ScenarioError(f"{path}: scenario file not found")
-        text = path.read_text()
+        text = _read_text(path)
         _check_yaml_syntax(str(path), text)
         try:
             scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
@@ -267,14 +275,26 @@ def load_scenario(path: str | Path | None = None, overlays: list[str] | None = N
     return scenario
 
 
+def _read_text(path: Path) -> str:
+    """The file as UTF-8 text, or a ``ScenarioError`` saying why it is not."""
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a UTF-8 text file (byte 0x{err.object[err.start]:02x} "
+                            f"at offset {err.start}); a scenario is YAML text") from None
+
+
 def _check_yaml_syntax(source: str, text: str) -> None:
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)
     except yaml.YAMLError as err:
         raise ScenarioError(f"{source}: malformed YAML: {err}") from None
-    if data is not None and not isinstance(data, dict):
+    if data is None:
+        raise ScenarioError(f"{source}: the scenario file is empty; give at least one key "
+                            "(e.g. route: LIBR), or omit --scenario for the defaults")
+    if not isinstance(data, dict):
         raise ScenarioError(f"{source}: top level must be a mapping, got {type(data).__name__}")
-    _check_keys(source, data or {}, [])
+    _check_keys(source, data, [])
 
 
 def _check_keys(source: str, data: dict, prefix: list[str]) -> None:
@@ -362,6 +382,8 @@ def validate(s: Scenario, source: str) -> None:
     def bad(key: str, value: object, why: str) -> ScenarioError:
         return ScenarioError(f"{source}: {key} = {value!r}: {why}")
 
+    if not 0 <= s.random_seed < SEED_LIMIT:
+        raise bad("random_seed", s.random_seed, f"must be an integer in [0, {SEED_LIMIT})")
     if s.route not in ROUTES:
         raise bad("route", s.route, f"unknown route; valid routes: {', '.join(ROUTES)}")
     if s.crowd not in CROWDS:
@@ -425,6 +447,7 @@ def validate(s: Scenario, source: str) -> None:
         raise bad("sim.parallel_min_latency", s.sim.parallel_min_latency, "must be >= 0 s")
     try:
         validate_road_config(s.road, f"{source}: road")
+        validate_mcl_config(s.localization.mcl, f"{source}: localization.mcl")
         validate_hardware(s.hardware, f"{source}: hardware")
     except ValueError as err:
         raise ScenarioError(str(err)) from None

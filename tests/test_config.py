@@ -3,6 +3,7 @@
 import pytest
 
 from beobot_drake.config import Scenario, ScenarioError, load_scenario
+from beobot_drake.strict_yaml import safe_load_unique
 
 
 def test_defaults_are_the_papers_rates():
@@ -34,6 +35,9 @@ def test_overlay_sets_nested_values_and_keeps_the_rest():
     ("duration=-3", ["duration", "-3"]),
     ("station.lrf.timing.period=0", ["station.lrf.timing.period", "0"]),
     ("noequals", ["key=value"]),
+    ("random_seed=-1", ["random_seed = -1", "[0, "]),
+    ("localization.mcl.num_particles=0",
+     ["--set localization.mcl.num_particles=0", "localization.mcl.num_particles = 0", ">= 2"]),
 ])
 def test_bad_overlay_names_key_and_value(item, fragments):
     with pytest.raises(ScenarioError) as err:
@@ -56,6 +60,28 @@ def test_bad_file_names_file_and_key(tmp_path):
         load_scenario(f)
     with pytest.raises(ScenarioError, match="not found"):
         load_scenario(tmp_path / "missing.yaml")
+
+
+@pytest.mark.parametrize("content, fragment", [
+    (b"", "is empty"),
+    (b"# only a comment\n", "is empty"),
+    (b"route: LIBR\x00\xf0\x9f\x00\xff\n", "not a UTF-8 text file (byte 0xf0 at offset 12)"),
+    (b"route: LIBR\ncrowd: low\nroute: ATHL\n",
+     "line 3: duplicate key 'route' (first given on line 1)"),
+    (b"station:\n  lrf:\n    num_beams: 9\n  lrf:\n    fov_deg: 90.0\n",
+     "line 4: duplicate key 'lrf' (first given on line 2)"),
+])
+def test_unreadable_scenario_files_name_the_file(tmp_path, content, fragment):
+    f = tmp_path / "bad.yaml"
+    f.write_bytes(content)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(f)
+    assert str(err.value).startswith(f"{f}: ") and fragment in str(err.value)
+
+
+def test_a_merged_key_may_be_overridden():
+    text = "a: &x {b: 1, c: 1}\nd:\n  <<: *x\n  b: 2\n"
+    assert safe_load_unique(text) == {"a": {"b": 1, "c": 1}, "d": {"b": 2, "c": 1}}
 
 
 def test_file_then_overlay(tmp_path):

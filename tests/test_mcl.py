@@ -248,7 +248,7 @@ def test_bad_config_is_rejected(route):
         TopologicalMcl(route, MclConfig(init_mode="gps"))
     with pytest.raises(ValueError, match="num_particles"):
         TopologicalMcl(route, MclConfig(num_particles=1))
-    with pytest.raises(ValueError, match="estimate_mode: 'mean'"):
+    with pytest.raises(ValueError, match="estimate_mode = 'mean'"):
         TopologicalMcl(route, MclConfig(estimate_mode="mean"))
 
 

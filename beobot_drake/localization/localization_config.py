@@ -103,3 +103,27 @@ class MclConfig:
     estimate_window_m: float = 2.0
     init_mode: str = "known_start"
     timing: Timing = field(default_factory=lambda: periodic(30.0, latency=0.0005))
+
+
+RANDOM_INJECTION = ("landmark", "always")
+INIT_MODES = ("known_start", "uniform")
+ESTIMATE_MODES = ("cluster_mean", "best_particle")
+
+
+def validate_mcl_config(config: MclConfig, source: str = "MclConfig") -> None:
+    """Raise ``ValueError`` naming ``source``, the key and the value of a bad setting."""
+
+    def bad(key: str, value: object, why: str) -> ValueError:
+        return ValueError(f"{source}.{key} = {value!r}: {why}")
+
+    for key, valid in (("init_mode", INIT_MODES), ("estimate_mode", ESTIMATE_MODES),
+                       ("random_injection", RANDOM_INJECTION)):
+        if getattr(config, key) not in valid:
+            raise bad(key, getattr(config, key), f"must be one of {', '.join(valid)}")
+    n = config.num_particles
+    if not (isinstance(n, int) and not isinstance(n, bool) and n >= 2):
+        raise bad("num_particles", n, "must be an integer >= 2")
+    for key in ("collapse_fraction", "resample_by_weight_fraction",
+                "resample_ess_fraction", "landmark_outlier_prob"):
+        if not 0.0 <= getattr(config, key) <= 1.0:
+            raise bad(key, getattr(config, key), "must be in [0, 1]")

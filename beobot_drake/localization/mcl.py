@@ -77,7 +77,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import erfc
 
-from beobot_drake.localization.localization_config import MclConfig
+from beobot_drake.localization.localization_config import MclConfig, validate_mcl_config
 from beobot_drake.localization.observations import (
     LandmarkMatch,
     SegmentLikelihood,
@@ -86,10 +86,6 @@ from beobot_drake.localization.observations import (
 from beobot_drake.localization.odometry_filter import longitudinal_motion
 from beobot_drake.messages import Immutable, LocationEstimate
 from beobot_drake.world.topological_map import Route
-
-RANDOM_INJECTION = ("landmark", "always")
-INIT_MODES = ("known_start", "uniform")
-ESTIMATE_MODES = ("cluster_mean", "best_particle")
 
 
 @dataclass(frozen=True)
@@ -104,17 +100,7 @@ class TopologicalMcl:
     """The §3.1 particle filter on one route; methods are pure (particles in, particles out)."""
 
     def __init__(self, route: Route, config: MclConfig, map_diagonal: float | None = None) -> None:
-        if config.init_mode not in INIT_MODES:
-            raise ValueError(f"MclConfig.init_mode: {config.init_mode!r} is not one of "
-                             f"{', '.join(INIT_MODES)}")
-        if not (isinstance(config.num_particles, int) and config.num_particles >= 2):
-            raise ValueError(f"MclConfig.num_particles: must be an integer >= 2, "
-                             f"got {config.num_particles!r}")
-        for name in ("collapse_fraction", "resample_by_weight_fraction",
-                     "resample_ess_fraction", "landmark_outlier_prob"):
-            value = getattr(config, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"MclConfig.{name}: must be in [0, 1], got {value!r}")
+        validate_mcl_config(config)
         diag = (float(np.hypot(*np.ptp(route.points, axis=0))) if map_diagonal is None
                 else map_diagonal)
         if not diag > 0:
@@ -123,12 +109,6 @@ class TopologicalMcl:
         self.config = config
         self.landmark_sigma = (config.landmark_sigma_m if config.landmark_sigma_m > 0
                                else config.landmark_sigma_fraction * diag)
-        if config.estimate_mode not in ESTIMATE_MODES:
-            raise ValueError(f"MclConfig.estimate_mode: {config.estimate_mode!r} is not one of "
-                             f"{', '.join(ESTIMATE_MODES)}")
-        if config.random_injection not in RANDOM_INJECTION:
-            raise ValueError(f"MclConfig.random_injection: {config.random_injection!r} is not "
-                             f"one of {', '.join(RANDOM_INJECTION)}")
         n = config.num_particles
         self._n_weighted = int(round(config.resample_by_weight_fraction * n))
         # "More than 75%": the smallest count that exceeds the fraction.
