@@ -130,6 +130,10 @@ class DriveConfig:
 class StationConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     lrf: LrfConfig = field(default_factory=LrfConfig)
+    # The second, low planar laser (issue 17; §4.2: the 0.60 m LRF misses bench seats,
+    # planters and short posts): a Hokuyo UST-10LX class scanner 0.25 m up (the robot's
+    # ``low_lrf`` frame), 10 m range. ``enabled=false`` is the paper's single-LRF robot.
+    low_lrf: LrfConfig = field(default_factory=lambda: LrfConfig(range_max=10.0))
     imu: ImuConfig = field(default_factory=ImuConfig)
     encoders: EncoderConfig = field(default_factory=EncoderConfig)
     drive: DriveConfig = field(default_factory=DriveConfig)

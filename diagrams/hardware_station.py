@@ -9,12 +9,13 @@ deployment").
     output_ports:
     - camera_image
     - laser_scan
+    - low_laser_scan
     - imu
     - wheel_encoders
 
 Exactly the sim station's brain-facing ports, names and value types
-(``beobot_drake/station_ports.py`` ``STATION_PORTS``; a disabled camera or LRF drops
-its port in both), so the brain runs unchanged on the robot. No
+(``beobot_drake/station_ports.py`` ``STATION_PORTS``; a disabled camera, LRF or low
+laser drops its port in both), so the brain runs unchanged on the robot. No
 ``ground_truth``. Inside:
 
 - per sensor channel, an ``LcmSubscriberSystem`` whose state is the channel
@@ -58,11 +59,13 @@ from beobot_drake.systems.lcm_images import ColorImageToMessage, ImageArrayFromB
 from beobot_drake.systems.lcm_serializers import BytesSerializer, InboxSerializer
 from beobot_drake.systems.watchdog import ESTOP, SafetyWatchdog
 
-_DECODERS = {"laser_scan": decode_laser_scan, "imu": decode_imu,
-             "wheel_encoders": decode_wheel_encoders}
+# Both lasers send ``laser_scan_t`` (the low one on its own channel, issue 17).
+_DECODERS = {"laser_scan": decode_laser_scan, "low_laser_scan": decode_laser_scan,
+             "imu": decode_imu, "wheel_encoders": decode_wheel_encoders}
 # Model values as in the sim station: TimedModule sensors start at None, encoders
 # are a plain LeafSystem port with an EncoderReading model.
-_MODELS = {"laser_scan": None, "imu": None, "wheel_encoders": EncoderReading(0.0, 0, 0)}
+_MODELS = {"laser_scan": None, "low_laser_scan": None, "imu": None,
+           "wheel_encoders": EncoderReading(0.0, 0, 0)}
 
 
 @dataclass
@@ -85,6 +88,8 @@ def sensor_periods(scenario: Scenario, config: HardwareConfig) -> dict[str, floa
         periods["camera_image"] = st.camera.timing.period
     if st.lrf.enabled:
         periods["laser_scan"] = st.lrf.timing.period
+    if st.low_lrf.enabled:
+        periods["low_laser_scan"] = st.low_lrf.timing.period
     periods["imu"] = st.imu.timing.period
     periods["wheel_encoders"] = config.encoder_period
     return periods

@@ -24,7 +24,7 @@ from beobot_drake.systems.goal_manager import GoalManagerSystem
 from beobot_drake.systems.grid_map import GridMap
 from beobot_drake.systems.imu import ImuSensor
 from beobot_drake.systems.landmark_matcher import LandmarkMatcher
-from beobot_drake.systems.lrf import LaserScanner
+from beobot_drake.systems.lrf import LaserScanner, LowLaserScanner
 from beobot_drake.systems.manual_driver import ManualDriver
 from beobot_drake.systems.mcl import MonteCarloLocalizer
 from beobot_drake.systems.odometry import FusedOdometry
@@ -85,6 +85,8 @@ def scenario_specs(s: Scenario) -> list[ModuleSpec]:
         specs.append(ModuleSpec(CameraSampler, st.camera.timing))
     if st.lrf.enabled:
         specs.append(ModuleSpec(LaserScanner, st.lrf.timing))
+    if st.low_lrf.enabled:
+        specs.append(ModuleSpec(LowLaserScanner, st.low_lrf.timing))
     specs.append(ModuleSpec(ImuSensor, st.imu.timing))
     if s.driver == "manual":
         specs.append(ModuleSpec(ManualDriver, s.manual_driver.timing))

@@ -97,6 +97,7 @@ def AddBeobot(
         body=body,
         camera_frame=plant.GetFrameByName("camera", instance),
         lrf_frame=plant.GetFrameByName("lrf", instance),
+        low_lrf_frame=plant.GetFrameByName("low_lrf", instance),
         planar_joint=joint,
         footprint=footprint,
     )

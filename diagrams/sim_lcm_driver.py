@@ -1,7 +1,7 @@
 """The sim station behind LCM: what ``beobot driver sim`` runs (DESIGN.md "Hardware deployment").
 
-The sim station (``diagrams/sim_station.py``) publishes its camera, scan, IMU
-and encoder messages on the hardware channels and drives from the motor
+The sim station (``diagrams/sim_station.py``) publishes its camera, scans (LRF
+and low laser), IMU and encoder messages on the hardware channels and drives from the motor
 commands it receives, so the hardware station plus the brain can be rehearsed
 with no robot. Each sensor sample is published once, one transport hop
 (``timing.transport_delay``) after its release; the encoders, which have no
@@ -90,8 +90,9 @@ def MakeSimDriver(scenario: Scenario, world: LoadedWorld, lcm: DrakeLcmInterface
         frames = ImageArrayEncoder(s.camera.width, s.camera.height)
         publish("camera_image", ch.camera, *_after_release(s.camera.timing),
                 lambda img, utime, seq: frames.encode(img.rgb, utime=utime, seq=seq))
-    if s.lrf.enabled:
-        publish("laser_scan", ch.laser_scan, *_after_release(s.lrf.timing), encode_laser_scan)
+    for port, lrf in (("laser_scan", s.lrf), ("low_laser_scan", s.low_lrf)):
+        if lrf.enabled:  # both lasers send laser_scan_t, each on its channel
+            publish(port, ch.for_port(port), *_after_release(lrf.timing), encode_laser_scan)
     publish("imu", ch.imu, *_after_release(s.imu.timing), encode_imu)
     publish("wheel_encoders", ch.wheel_encoders, config.encoder_period, 0.0,
             encode_wheel_encoders)

@@ -1,8 +1,8 @@
 """The simulated station: plant, campus, crowd and sensors behind the port contract.
 
 DESIGN.md "Station and brain ports": the sim station exports exactly the
-ports the hardware station will (``camera_image``, ``laser_scan``, ``imu``,
-``wheel_encoders`` out, ``motor_command`` in) plus the sim-only
+ports the hardware station will (``camera_image``, ``laser_scan``,
+``low_laser_scan``, ``imu``, ``wheel_encoders`` out, ``motor_command`` in) plus the sim-only
 ``ground_truth``. One geometry source, the campus spec, feeds the renderer
 (merged glTF), the LRF (footprint index) and the collision checks; the crowd
 source feeds all three too.
@@ -15,6 +15,7 @@ source feeds all three too.
     output_ports:
     - camera_image
     - laser_scan
+    - low_laser_scan
     - imu
     - wheel_encoders
     - ground_truth
@@ -47,7 +48,7 @@ from beobot_drake.systems.crowd import CrowdSource
 from beobot_drake.systems.encoders import WheelEncoders
 from beobot_drake.systems.ground_truth import GroundTruthLog, GroundTruthSource
 from beobot_drake.systems.imu import ImuSensor
-from beobot_drake.systems.lrf import LaserScanner
+from beobot_drake.systems.lrf import LaserScanner, LowLaserScanner
 from beobot_drake.systems.wheelchair_drive import WheelchairDrive
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.collision_log import CollisionLog
@@ -150,14 +151,18 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
         b.Connect(rgbd.color_image_output_port(), sampler.GetInputPort("color_image"))
         b.ExportOutput(sampler.GetOutputPort("camera_image"), "camera_image")
 
-    if st.lrf.enabled:
-        lrf_x = handles.lrf_frame.GetFixedPoseInBodyFrame().translation()
-        lrf = b.AddSystem(LaserScanner(config=st.lrf, footprints=world.footprints,
-                                       mount_x=float(lrf_x[0]), mount_z=float(lrf_x[2]),
-                                       trace=trace, seed=seed))
+    # The LRF at 0.60 m (§4) and the low laser at 0.25 m (issue 17), each on its frame.
+    for scanner, lrf_cfg, frame in ((LaserScanner, st.lrf, handles.lrf_frame),
+                                    (LowLaserScanner, st.low_lrf, handles.low_lrf_frame)):
+        if not lrf_cfg.enabled:
+            continue
+        lrf_x = frame.GetFixedPoseInBodyFrame().translation()
+        lrf = b.AddSystem(scanner(config=lrf_cfg, footprints=world.footprints,
+                                  mount_x=float(lrf_x[0]), mount_z=float(lrf_x[2]),
+                                  trace=trace, seed=seed))
         b.Connect(state, lrf.GetInputPort("robot_state"))
         b.Connect(crowd.GetOutputPort("crowd"), lrf.GetInputPort("crowd"))
-        b.ExportOutput(lrf.GetOutputPort("laser_scan"), "laser_scan")
+        b.ExportOutput(lrf.GetOutputPort(scanner.OUTPUT), scanner.OUTPUT)
 
     imu = b.AddSystem(ImuSensor(config=st.imu, trace=trace, seed=seed))
     b.Connect(state, imu.GetInputPort("robot_state"))

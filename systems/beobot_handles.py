@@ -20,6 +20,7 @@ class BeobotHandles:
     body: RigidBody
     camera_frame: Frame
     lrf_frame: Frame
+    low_lrf_frame: Frame
     planar_joint: PlanarJoint
     # The footprint box's proximity geometry (SceneGraph name "beobot2::footprint").
     footprint: GeometryId

@@ -73,3 +73,25 @@ class LaserScanner(TimedModule):
         return LaserScan(stamp=t, angle_min=self._model.angle_min,
                          angle_increment=self._model.angle_increment, ranges=ranges,
                          range_min=cfg.range_min, range_max=cfg.range_max), None
+
+
+class LowLaserScanner(LaserScanner):
+    """The second, low planar laser (issue 17): the same ray cast, 0.25 m up.
+
+    §4.2 (before Fig. 27): the 0.60 m plane misses "the seat of a bench" and
+    other short objects. This scanner's plane cuts them; the grid map marks
+    its hits beside the LRF's (``navigation/grid_map.py``). Mount height and
+    range come from the robot's ``low_lrf`` frame and ``station.low_lrf``.
+
+    .. pydrake_system::
+
+        name: LowLaserScanner
+        input_ports:
+        - robot_state
+        - crowd
+        output_ports:
+        - low_laser_scan
+    """
+
+    NAME = "low_lrf"
+    OUTPUT = "low_laser_scan"

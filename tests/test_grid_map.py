@@ -6,6 +6,7 @@ when they are missing.
 
 import gzip
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -346,3 +347,56 @@ def test_grid_map_system_without_odometry_does_not_shift():
     assert last.stamp == first.stamp == 0.0 and last is not first
     assert (last.frame_heading, last.robot_heading, last.offset) == (0.0, 0.0, (0.0, 0.0))
     np.testing.assert_array_equal(last.occupancy, first.occupancy)
+
+
+# ---- the low laser's layer (issue 17) -----------------------------------------------
+def _low_map(low_scans: list[LaserScan | None]) -> tuple[list, GridMap, object]:
+    """Local maps after each step: the LRF sees nothing (all no-return), the low laser
+    ``low_scans[k]`` (None: port unconnected this step)."""
+    system = GridMap(config=CFG, timing=Timing(period=0.05, latency=Latency(mean=0.001)))
+    ctx = system.CreateDefaultContext()
+    system.GetInputPort("odometry").FixValue(ctx, _odom((0.0, 0.0, 0.0)))
+    sim = Simulator(system, ctx)
+    maps = []
+    for k, low in enumerate(low_scans):
+        system.GetInputPort("laser_scan").FixValue(ctx, replace(_fan(np.full(1081, np.inf)),
+                                                                stamp=0.05 * k))
+        if low is not None:
+            system.GetInputPort("low_laser_scan").FixValue(ctx, low)
+        sim.AdvanceTo(0.05 * k + 0.01)
+        maps.append(system.GetOutputPort("local_map").Eval(ctx).value)
+    return maps, system, ctx
+
+
+def _seat_scan(stamp: float) -> LaserScan:
+    """A low scan with a 2.0 m hit straight ahead (a bench seat under the LRF plane) and
+    one beam of each bad kind: NaN, -inf (too close), 0 (no data), below range_min."""
+    ranges = np.full(1081, np.inf)
+    ranges[535:546] = 2.0
+    ranges[[0, 1, 2, 3]] = [np.nan, -np.inf, 0.0, 0.05]
+    return replace(_fan(ranges), stamp=stamp, range_max=10.0)
+
+
+def test_low_laser_marks_what_the_lrf_plane_misses_at_its_cell_and_counts_bad_beams():
+    seat_row = CFG.robot_row - round((CFG.low_lrf_mount_x + 2.0) / CFG.cell)
+    maps, system, ctx = _low_map([_seat_scan(0.0), None])
+    for local in maps:  # the LRF's second no-return scan crosses the cell and keeps it
+        assert local.occupancy[seat_row, CFG.robot_col] == 1.0
+        assert local.occupancy[seat_row + 2, CFG.robot_col] == 0.0
+        assert local.cost[seat_row, CFG.robot_col] == 1.0
+    assert np.count_nonzero(maps[0].occupancy == 1.0) == 1
+    # Its hits are obstacles of the map; the same scan is not traced or counted twice.
+    assert np.any(np.all(np.abs(maps[0].obstacles - [2.3, 0.0]) < 1e-9, axis=1))
+    # 4 bad beams, 1070 no-return ones (dropped counts every beam without an endpoint).
+    assert system.low_scan_stats(ctx) == (1081 - 11, 0)
+    assert system.scan_stats(ctx) == (2 * 1081, 0)
+    paper, _, _ = _low_map([None, None])
+    assert paper[-1].occupancy[seat_row, CFG.robot_col] == 0.0
+
+
+def test_a_refused_low_scan_is_counted_and_the_lrf_map_goes_on():
+    short = replace(_fan(np.full(100, 2.0)), stamp=0.0)
+    maps, system, ctx = _low_map([short, _seat_scan(0.05)])
+    assert np.count_nonzero(maps[0].occupancy == 1.0) == 0
+    assert system.low_scan_stats(ctx) == (1081 - 11, 1)
+    assert np.count_nonzero(maps[1].occupancy == 1.0) == 1

@@ -68,6 +68,19 @@ def test_hardware_ports_are_the_sim_station_brain_ports(sim_station):
     assert set(_ports(full.diagram)) == set(STATION_PORTS)
 
 
+def test_the_low_laser_port_is_the_sim_one_and_goes_with_its_setting(sim_station, world):
+    """Issue 17: ``low_laser_scan`` has the sim station's name and type on the hardware
+    station, and ``station.low_lrf.enabled=false`` (the paper's robot) drops it in both."""
+    scenario, sim = sim_station
+    hw = _ports(MakeStation(scenario, None, hardware=True, lcm=DrakeLcm("memq://")).diagram)
+    assert hw["low_laser_scan"] == _ports(sim.diagram)["low_laser_scan"] == hw["laser_scan"]
+    paper = load_scenario(None, [*NO_CAMERA, "station.low_lrf.enabled=false"])
+    for hardware in (True, False):
+        station = MakeStation(paper, world, hardware=hardware, lcm=DrakeLcm("memq://"))
+        ports = _ports(station.diagram)
+        assert "low_laser_scan" not in ports and "laser_scan" in ports
+
+
 def test_runtime_values_have_the_sim_types(sim_station):
     _, sim = sim_station
     context = sim.diagram.CreateDefaultContext()
@@ -75,7 +88,7 @@ def test_runtime_values_have_the_sim_types(sim_station):
     simulator = Simulator(sim.diagram, context)
     simulator.AdvanceTo(0.03)
     sim_values = {p: sim.diagram.GetOutputPort(p).Eval(context)
-                  for p in ("laser_scan", "imu", "wheel_encoders")}
+                  for p in ("laser_scan", "low_laser_scan", "imu", "wheel_encoders")}
     bus = DrakeLcm("memq://")
     station = MakeHardwareStation(load_scenario(None, NO_CAMERA), bus,
                                   clock=StationClock(ORIGIN))
@@ -102,8 +115,9 @@ def _scan(stamp: float, front: float = 5.0) -> LaserScan:
 def _publish_sensors(bus, config: HardwareConfig, utime: int, seq: int, scan: bool = True,
                      imu: bool = True, encoders: bool = True) -> None:
     ch = config.channels
-    if scan:
-        bus.Publish(ch.laser_scan, encode_laser_scan(_scan(0.0), utime=utime, seq=seq))
+    if scan:  # both lasers: the watchdog requires each enabled sensor
+        for channel in (ch.laser_scan, ch.low_laser_scan):
+            bus.Publish(channel, encode_laser_scan(_scan(0.0), utime=utime, seq=seq))
     if imu:
         bus.Publish(ch.imu, encode_imu(ImuReading(0.0, 0.3, 0.0), utime=utime, seq=seq))
     if encoders:
@@ -169,7 +183,7 @@ def test_commands_are_clamped_and_stop_within_the_stated_time_when_scans_stop():
                if last_scan < c.stamp < last_scan + w.stale_factor * 0.05 - w.period)
     assert all(c.v == 0.0 and c.omega == 0.0 for c in rig.commands if c.stamp > stopped[0])
     status = [s for s in rig.status if s.stamp > stopped[0]][-1]
-    assert status.state == STATE_STALE and status.stale == ("laser_scan",)
+    assert status.state == STATE_STALE and status.stale == ("laser_scan", "low_laser_scan")
     assert (status.command_v, status.output_v) == (2.0, 0.0)
     rig.run(2.0)  # scans again: the watchdog lets commands through
     assert rig.commands[-1].v == lim.max_speed and rig.status[-1].state == STATE_OK
@@ -179,7 +193,8 @@ def test_nothing_moves_before_every_required_sensor_has_reported():
     rig = Rig(MotorCommand(0.0, 0.5, 0.0))
     rig.sim.AdvanceTo(0.5)
     assert rig.commands and all(c.v == 0.0 for c in rig.commands)
-    assert set(rig.status[-1].stale) == {"laser_scan", "imu", "wheel_encoders"}
+    assert set(rig.status[-1].stale) == {"laser_scan", "low_laser_scan", "imu",
+                                         "wheel_encoders"}
 
 
 def test_estop_stops_until_released():

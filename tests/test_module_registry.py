@@ -32,7 +32,7 @@ def test_built_brain_matches_its_schedule(world, case) -> None:
 def test_manual_run_localizes_with_the_registry_modules(world) -> None:
     scenario = load_scenario(None, ["driver=manual", "station.camera.enabled=false"])
     schedule = scenario_schedule(scenario)
-    assert list(schedule) == ["lrf", "imu", "manual_driver", "odometry", "mcl"]
+    assert list(schedule) == ["lrf", "low_lrf", "imu", "manual_driver", "odometry", "mcl"]
     localizer = MakeLocalizer(scenario, world.route(scenario.route), schedule,
                               artifacts=None, trace=None)
     assert set(localizer.modules) == {"odometry", "mcl"}

@@ -40,7 +40,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction,
     cam.add_argument("--device", required=True, help="device index (0) or a video file")
     cam.add_argument("--loop", action="store_true", help="restart a video file at its end")
     cam.add_argument("--frames", type=int, default=0, help="stop after N frames (0: never)")
-    hok = kinds.add_parser("hokuyo", help="Hokuyo SCIP 2.0 laser over TCP -> LASER_SCAN")
+    hok = kinds.add_parser("hokuyo", help="Hokuyo SCIP 2.0 laser over TCP -> LASER_SCAN "
+                           "(--low: the low laser -> LOW_LASER_SCAN)")
+    hok.add_argument("--low", action="store_true",
+                     help="the low laser (hardware.low_hokuyo, channel low_laser_scan)")
     hok.add_argument("--host", help="laser address (default: hardware.hokuyo.host, "
                      f"{HardwareConfig().hokuyo.host})")
     hok.add_argument("--port", type=int, help="laser TCP port (default: hardware.hokuyo.port, "
@@ -149,10 +152,12 @@ def _driver(args: argparse.Namespace) -> int:
     elif args.driver_kind == "hokuyo":
         from beobot_drake.hardware.drivers.hokuyo import HokuyoDriver
 
-        hokuyo = dataclasses.replace(config.hokuyo, **_given(args, "host", "port"))
-        drv = HokuyoDriver(hokuyo, bus, channel=ch.laser_scan, mode=args.mode)
+        device, channel = ((config.low_hokuyo, ch.low_laser_scan) if args.low
+                           else (config.hokuyo, ch.laser_scan))
+        hokuyo = dataclasses.replace(device, **_given(args, "host", "port"))
+        drv = HokuyoDriver(hokuyo, bus, channel=channel, mode=args.mode)
         drv.run(args.scans)
-        print(f"hokuyo driver: published {drv.published} scans on {ch.laser_scan}, rejected "
+        print(f"hokuyo driver: published {drv.published} scans on {channel}, rejected "
               f"{drv.rejected}{': ' + drv.last_error if drv.last_error else ''}")
     else:
         from beobot_drake.hardware.drivers.beobot_board import BeobotBoardProtocol

@@ -21,6 +21,8 @@ class ChannelNames:
 
     camera: str = "CAMERA"
     laser_scan: str = "LASER_SCAN"
+    # The low laser (issue 17) sends the same laser_scan_t on its own channel.
+    low_laser_scan: str = "LOW_LASER_SCAN"
     imu: str = "IMU"
     wheel_encoders: str = "WHEEL_ENCODERS"
     motor_command: str = "MOTOR_COMMAND"
@@ -104,6 +106,9 @@ class HardwareConfig:
     # it) stops the motors when its newest command is older than this (s).
     motor_command_timeout: float = 0.25
     hokuyo: HokuyoConfig = field(default_factory=HokuyoConfig)
+    # The low laser (issue 17): a Hokuyo UST-10LX (270 deg, 1081 steps, 10 m) on SCIP 2.0.
+    low_hokuyo: HokuyoConfig = field(default_factory=lambda: HokuyoConfig(
+        host="192.168.0.11", range_max=10.0))
     serial: SerialConfig = field(default_factory=SerialConfig)
 
 
@@ -136,8 +141,9 @@ def validate_hardware(c: HardwareConfig, source: str = "hardware") -> None:
     names = [getattr(c.channels, f) for f in ChannelNames.__dataclass_fields__]
     if len(set(names)) != len(names) or not all(names):
         raise bad("channels", names, "channel names must be non-empty and distinct")
-    h = c.hokuyo
-    if not 0 <= h.first_step <= h.front_step <= h.last_step or h.cluster < 1:
-        raise bad("hokuyo.first_step/front_step/last_step/cluster",
-                  (h.first_step, h.front_step, h.last_step, h.cluster),
-                  "need 0 <= first <= front <= last and cluster >= 1")
+    for key in ("hokuyo", "low_hokuyo"):
+        h = getattr(c, key)
+        if not 0 <= h.first_step <= h.front_step <= h.last_step or h.cluster < 1:
+            raise bad(f"{key}.first_step/front_step/last_step/cluster",
+                      (h.first_step, h.front_step, h.last_step, h.cluster),
+                      "need 0 <= first <= front <= last and cluster >= 1")

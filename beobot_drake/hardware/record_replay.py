@@ -136,7 +136,7 @@ def replay_log(path: str | Path, scenario: Scenario, world: LoadedWorld,
     commands: list[MotorCommand] = []
     bus.Subscribe(ch.motor_command, lambda data: commands.append(
         decode_motor_command(data, ch.motor_command, clock)[0]))
-    inputs = {ch.camera, ch.laser_scan, ch.imu, ch.wheel_encoders, ch.estop}
+    inputs = {ch.camera, ch.laser_scan, ch.low_laser_scan, ch.imu, ch.wheel_encoders, ch.estop}
     sim = Simulator(loop.diagram)
     sim.set_target_realtime_rate(0.0)
     sim.Initialize()

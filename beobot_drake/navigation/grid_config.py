@@ -14,7 +14,10 @@ class GridMapConfig:
     down so most of the map lies ahead. ``nsize`` is the Eq. 8 blur radius (4
     cells, "a full robot width"). ``border_goal_width`` cells at the map
     border form the goal layer the planner uses for goals beyond the grid.
-    ``lrf_mount_x`` is the LRF position ahead of the robot centre (m).
+    ``lrf_mount_x`` is the LRF position ahead of the robot centre (m), and
+    ``low_lrf_mount_x`` the low laser's (issue 17: its hits fill the map's
+    low layer, ``grid_map.py``); a low scan whose beam count is not
+    ``low_expected_beams`` is refused and counted apart from the LRF's.
     Returns at or beyond ``max_valid_range`` count as no-return beams; 0 means
     the scan's own ``range_max``. A scan whose beam count is not
     ``expected_beams`` is refused (0 accepts any count). ``clear_no_return``
@@ -29,6 +32,8 @@ class GridMapConfig:
     nsize: int = 4
     border_goal_width: int = 1
     lrf_mount_x: float = 0.30
+    low_lrf_mount_x: float = 0.30
+    low_expected_beams: int = 1081
     max_valid_range: float = 0.0
     expected_beams: int = 1081
     clear_no_return: bool = True

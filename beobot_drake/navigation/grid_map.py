@@ -18,6 +18,14 @@ along the map heading, and the robot stays in cell (``robot_row``,
   content is resampled about the robot, nearest cell.
 * ``snapshot``: the ``LocalMap`` message with B from ``blur.py`` (Eq. 8).
 
+A second layer ``low`` holds what the low planar laser sees (issue 17: §4.2,
+before Fig. 27, the 0.60 m LRF misses bench seats and other short objects).
+It gets its own ray update (``update(..., low=True)``), so neither laser
+clears what only the other sees; it shifts and turns with D. The published
+D is the cellwise maximum of the two (occupied over free over unknown): the
+high plane still sees what the robot could drive under, the low plane what
+it would drive into.
+
 Ray tracing is done per cell rather than per ray sample, which keeps it
 under 1 ms for 1081 beams (Fig. 12). Beams are binned by direction (0.25
 degree bins) into a profile of the longest range per bin. A sparse
@@ -59,8 +67,10 @@ def _check_config(cfg: GridMapConfig) -> None:
         ("nsize", cfg.nsize, cfg.nsize >= 0, ">= 0"),
         ("border_goal_width", cfg.border_goal_width, cfg.border_goal_width >= 0, ">= 0"),
         ("lrf_mount_x", cfg.lrf_mount_x, math.isfinite(cfg.lrf_mount_x), "finite"),
+        ("low_lrf_mount_x", cfg.low_lrf_mount_x, math.isfinite(cfg.low_lrf_mount_x), "finite"),
         ("max_valid_range", cfg.max_valid_range, cfg.max_valid_range >= 0.0, ">= 0"),
         ("expected_beams", cfg.expected_beams, cfg.expected_beams >= 0, ">= 0"),
+        ("low_expected_beams", cfg.low_expected_beams, cfg.low_expected_beams >= 0, ">= 0"),
     ]
     for name, value, ok, rule in checks:
         if not ok:
@@ -104,16 +114,15 @@ def _fill_range_max_table(table: np.ndarray) -> None:
 
 
 class GridMapper:
-    """Holds D (float32, ``size`` x ``size``) and the sub-cell offset (m) of §3.2.2."""
+    """Holds D (float32, ``size`` x ``size``), the low-laser layer and the sub-cell offset (m)
+    of §3.2.2."""
 
     def __init__(self, config: GridMapConfig, occupancy: np.ndarray | None = None,
-                 offset: tuple[float, float] = (0.0, 0.0)) -> None:
+                 offset: tuple[float, float] = (0.0, 0.0), low: np.ndarray | None = None) -> None:
         _check_config(config)
         self.config = config
-        n = config.size
-        self.set_state(np.full((n, n), UNKNOWN, dtype=np.float32)
-                       if occupancy is None else occupancy, offset)
-        idx = np.arange(n, dtype=float)
+        self.set_state(occupancy, offset, low)
+        idx = np.arange(config.size, dtype=float)
         # Cell-centre metric coordinates at zero offset (local_map.py convention).
         self._f0 = ((config.robot_row - idx) * config.cell)[:, None]
         self._l0 = ((config.robot_col - idx) * config.cell)[None, :]
@@ -123,14 +132,22 @@ class GridMapper:
         levels = (_NBINS // 2 + 2).bit_length()  # windows span at most a half turn
         self._table = np.empty((levels, width), dtype=np.float32)
 
-    def set_state(self, occupancy: np.ndarray, offset: tuple[float, float]) -> None:
-        """Load D (copied, so the caller's array is never modified) and the offset (m)."""
-        n = self.config.size
-        d = np.array(occupancy, dtype=np.float32)
-        if d.shape != (n, n):
-            raise ValueError(f"GridMapper: occupancy must be ({n}, {n}), got {d.shape}")
-        self.occupancy = d
+    def set_state(self, occupancy: np.ndarray | None, offset: tuple[float, float],
+                  low: np.ndarray | None = None) -> None:
+        """Load D and the low layer (copied, so the caller's arrays are never modified; None
+        is all unknown) and the offset (m)."""
+        self.occupancy = self._layer(occupancy, "occupancy")
+        self.low = self._layer(low, "low")
         self.offset = (float(offset[0]), float(offset[1]))
+
+    def _layer(self, values: np.ndarray | None, name: str) -> np.ndarray:
+        n = self.config.size
+        if values is None:
+            return np.full((n, n), UNKNOWN, dtype=np.float32)
+        d = np.array(values, dtype=np.float32)
+        if d.shape != (n, n):
+            raise ValueError(f"GridMapper: {name} must be ({n}, {n}), got {d.shape}")
+        return d
 
     # ---- cells ---------------------------------------------------------
     def cells_of(self, fl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -148,14 +165,17 @@ class GridMapper:
 
     # ---- updates ---------------------------------------------------------
     def update(self, points_robot: np.ndarray, clear_dirs_robot: np.ndarray,
-               lrf_origin_robot: tuple[float, float], robot_heading_in_map: float) -> np.ndarray:
+               lrf_origin_robot: tuple[float, float], robot_heading_in_map: float, *,
+               low: bool = False) -> np.ndarray:
         """Ray update from one scan; returns the endpoints in the map frame (N, 2).
 
         ``points_robot`` (N, 2) are beam endpoints and ``clear_dirs_robot``
         (M, 2) the unit directions of no-return beams, both in the robot
         frame. The rays start at ``lrf_origin_robot``. The robot frame is
-        rotated by ``robot_heading_in_map`` from the map frame.
+        rotated by ``robot_heading_in_map`` from the map frame. ``low``
+        updates the low-laser layer instead of D.
         """
+        layer = self.low if low else self.occupancy
         c, s = math.cos(robot_heading_in_map), math.sin(robot_heading_in_map)
         rot = np.array([[c, -s], [s, c]])
         pts = np.asarray(points_robot, dtype=float).reshape(-1, 2)
@@ -166,13 +186,14 @@ class GridMapper:
         angles = np.concatenate([np.arctan2(rel[:, 1], rel[:, 0]),
                                  np.arctan2(dirs[:, 1], dirs[:, 0])])
         ranges = np.concatenate([np.hypot(rel[:, 0], rel[:, 1]), np.full(len(dirs), np.inf)])
-        self._clear(angles[np.isfinite(angles)], ranges[np.isfinite(angles)], origin)
+        self._clear(angles[np.isfinite(angles)], ranges[np.isfinite(angles)], origin, layer)
         r, col = self.cells_of(pts)
         ok = self._in_map(r, col)
-        self.occupancy[r[ok], col[ok]] = OCCUPIED
+        layer[r[ok], col[ok]] = OCCUPIED
         return pts
 
-    def _clear(self, angles: np.ndarray, ranges: np.ndarray, origin: np.ndarray) -> None:
+    def _clear(self, angles: np.ndarray, ranges: np.ndarray, origin: np.ndarray,
+               layer: np.ndarray) -> None:
         """Free every cell some beam crosses before its end (see the module docstring)."""
         if len(angles) == 0:
             return
@@ -201,7 +222,7 @@ class GridMapper:
         row = k * table.shape[1]
         flat = table.ravel()
         longest = np.maximum(flat[row + lo], flat[row + hi - (1 << k) + 1])
-        self.occupancy[longest > dist] = 0.0
+        layer[longest > dist] = 0.0
 
     def move(self, df: float, dl: float) -> None:
         """Add a robot displacement (m, map frame) and shift D by whole cells."""
@@ -212,6 +233,7 @@ class GridMapper:
         kf, kl = round(of / cell), round(ol / cell)
         if kf or kl:
             self.occupancy = _shifted(self.occupancy, kf, kl)
+            self.low = _shifted(self.low, kf, kl)
         self.offset = (of - kf * cell, ol - kl * cell)
 
     def rotate(self, delta_heading: float) -> None:
@@ -228,17 +250,23 @@ class GridMapper:
         old = np.stack([(f_new * c - l_new * s).ravel(), (f_new * s + l_new * c).ravel()], 1)
         r, col = self.cells_of(old)
         ok = self._in_map(r, col)
-        out = np.full(n * n, UNKNOWN, dtype=np.float32)
-        out[ok] = self.occupancy[r[ok], col[ok]]
-        self.occupancy = out.reshape(n, n)
+
+        def resampled(layer: np.ndarray) -> np.ndarray:
+            out = np.full(n * n, UNKNOWN, dtype=np.float32)
+            out[ok] = layer[r[ok], col[ok]]
+            return out.reshape(n, n)
+
+        self.occupancy, self.low = resampled(self.occupancy), resampled(self.low)
         self.offset = (0.0, 0.0)
 
     def snapshot(self, stamp: float, frame_heading: float, robot_heading: float,
                  obstacles: np.ndarray) -> LocalMap:
-        """The ``LocalMap`` message: D, B (Eq. 8) and the scan endpoints (map frame)."""
+        """The ``LocalMap`` message: D merged with the low layer, B (Eq. 8) of it, and the scan
+        endpoints (map frame)."""
         cfg = self.config
-        return LocalMap(stamp=float(stamp), occupancy=self.occupancy.copy(),
-                        cost=blur_map(self.occupancy, cfg.nsize), cell=cfg.cell,
+        merged = np.maximum(self.occupancy, self.low)
+        return LocalMap(stamp=float(stamp), occupancy=merged,
+                        cost=blur_map(merged, cfg.nsize), cell=cfg.cell,
                         robot_row=cfg.robot_row, robot_col=cfg.robot_col,
                         frame_heading=float(frame_heading), robot_heading=float(robot_heading),
                         offset=self.offset,

@@ -132,6 +132,8 @@ def _add_obstacle(mb: MeshBuffer, ob: Obstacle, uv: dict[str, UvRect]) -> None:
     elif ob.kind == "lamp":
         mb.add_cylinder(x, y, p["r"], 0.0, p["h"], sw["pole"], 6, r_top=0.6 * p["r"])
         mb.add_box(x, y, yaw, 0.3, 0.12, p["h"] - 0.15, p["h"] + 0.05, sw["lamp_head"])
+    elif ob.kind == "bollard":
+        mb.add_cylinder(x, y, p["r"], 0.0, p["h"], sw["pole"], 6)
     elif ob.kind == "sign":
         mb.add_cylinder(x, y, p["r"], 0.0, p["h"], sw["pole"], 4)
         color = ("sign_blue", "sign_green", "sign_red")[tx.stable_seed(ob.id) % 3]

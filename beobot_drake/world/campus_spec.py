@@ -7,8 +7,9 @@ ground-truth road centres all derive from these records.
 
 Footprint heights (the LRF scans a plane 0.60 m up, §4): walls, tree trunks,
 lamp and sign poles, trash cans (0.95 m), bike racks (0.8 m), bench backrests
-(0.85 m) and the fountain rim (0.7 m) cut that plane; bench seats (0.45 m) and
-planters (0.5 m) do not, as §4.2 reports for the seat of a bench. Collision
+(0.85 m) and the fountain rim (0.7 m) cut that plane; bench seats (0.45 m),
+planters (0.5 m) and bollards (short thin posts) do not, as §4.2 reports for
+the seat of a bench (issue 17: the low laser at 0.25 m sees them). Collision
 geometry uses the same boxes and cylinders.
 """
 
@@ -37,6 +38,7 @@ FLANKS = ("grass", "grass_dry", "paving", "mulch")
 OBSTACLE_PARAMS: dict[str, tuple[str, ...]] = {
     "tree": ("trunk_r", "trunk_h", "canopy_r", "canopy_h"),
     "lamp": ("r", "h"),
+    "bollard": ("r", "h"),
     "sign": ("r", "h", "plate_w"),
     "trash_can": ("r", "h"),
     "bench": ("length", "depth", "seat_h", "back_h"),
@@ -132,7 +134,7 @@ class Obstacle:
         p = self.params
         if self.kind == "tree":
             return [CircleFootprint(self.id, self.x, self.y, p["trunk_r"], 0.0, p["trunk_h"])]
-        if self.kind in ("lamp", "sign", "trash_can"):
+        if self.kind in ("lamp", "bollard", "sign", "trash_can"):
             return [CircleFootprint(self.id, self.x, self.y, p["r"], 0.0, p["h"])]
         if self.kind == "fountain":
             return [CircleFootprint(self.id, self.x, self.y, p["r"], 0.0, p["rim_h"]),

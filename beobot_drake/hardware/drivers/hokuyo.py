@@ -1,5 +1,8 @@
 """``beobot driver hokuyo``: a Hokuyo UTM/UST laser over SCIP 2.0 on TCP -> ``LASER_SCAN``.
 
+``--low`` runs the same driver for the low laser (issue 17: a UST-10LX 0.25 m
+up, ``hardware.low_hokuyo``) on ``LOW_LASER_SCAN``, same ``laser_scan_t``.
+
 Switches the laser on (``BM``), then either streams (``MD``, continuous) or
 polls (``GD``, one scan per request). Each reply is checked line by line
 (``scip2.parse_reply``); a reply with a bad checksum or layout is counted in
