@@ -328,6 +328,7 @@ def write_graphviz(diagram: Diagram, path: Path) -> None:
 def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     """Run ``scenario`` and write its outputs under ``options.out``; return the summary."""
     setup_start = time.perf_counter()
+    stage = StagedOutput(options.out)  # a bad --out fails now, not after the run
     world = load_world(scenario.world.campus)
     meshcat = None
     if options.meshcat or options.record:
@@ -337,7 +338,7 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     artifacts = None
     if needs_artifacts(scenario):
         artifacts = ensure_artifacts(scenario, world, progress=options.progress)
-    with StagedOutput(options.out) as stage:
+    with stage:
         loop = MakeClosedLoop(
             scenario, world, meshcat=meshcat, artifacts=artifacts,
             frames=dashboard_window(scenario, options.frames, options.video),

@@ -176,6 +176,35 @@ def test_cli_errors_are_clear(capsys, tmp_path):
     assert "x.mp4" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("url", ["garbage://x", "udpm://999.1.1.1:7667?ttl=0",
+                                 "file:///nonexistent/bus.lcmlog"])
+def test_a_bus_that_cannot_be_opened_fails_every_command(capsys, tmp_path, url):
+    out, log = tmp_path / "deploy", tmp_path / "rec.lcmlog"
+    no_camera = ["--set", "station.camera.enabled=false"]
+    for argv in (["deploy", "--duration", "0.3", "--out", str(out), *no_camera],
+                 ["record", str(log), "--duration", "0.2"],
+                 ["driver", "sim", "--duration", "0.3", "--realtime-rate", "0", *no_camera]):
+        assert _cli(argv + ["--lcm-url", url]) == 2
+        assert f"beobot: error: LCM URL {url!r}: " in capsys.readouterr().err
+    assert not out.exists() and not log.exists()
+
+
+def test_a_live_command_refuses_a_log_as_its_bus(capsys, tmp_path):
+    log = tmp_path / "bus.lcmlog"
+    assert _cli(["record", str(tmp_path / "copy.lcmlog"), "--lcm-url",
+                 f"file://{log}?mode=w", "--duration", "0.1"]) == 2
+    assert "a file:// URL is a log, not a live bus" in capsys.readouterr().err
+
+
+def test_deploy_refuses_an_out_that_is_a_file_before_running(capsys, tmp_path):
+    out = tmp_path / "deploy"
+    out.write_text("mine")
+    assert _cli(["deploy", "--lcm-url", "memq://", "--duration", "30", "--out", str(out),
+                 "--set", "station.camera.enabled=false"]) == 2
+    assert f"output directory {out}: exists and is not a directory" in capsys.readouterr().err
+    assert out.read_text() == "mine"
+
+
 def test_driver_sim_and_record_cli_run_in_process(capsys, tmp_path):
     assert _cli(["driver", "sim", "--lcm-url", "memq://", "--duration", "0.5",
                  "--realtime-rate", "0", "--set", "station.camera.enabled=false"]) == 0

@@ -13,11 +13,10 @@ import json
 import sys
 from collections.abc import Callable
 
-from pydrake.lcm import DrakeLcm
-
 from beobot_drake.config import Scenario, ScenarioError, load_scenario
 from beobot_drake.diagrams.hardware_loop import BrainFactory
 from beobot_drake.hardware.hardware_config import HardwareConfig
+from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 
 Handler = Callable[[argparse.Namespace], int]
@@ -139,7 +138,7 @@ def _driver(args: argparse.Namespace) -> int:
         print(json.dumps(run_sim_driver(scenario, config, duration=args.duration,
                                         realtime_rate=args.realtime_rate), sort_keys=True))
         return 0
-    bus = DrakeLcm(config.lcm_url)
+    bus = open_bus(config.lcm_url, live=False)  # a driver may write a log: file://...?mode=w
     ch = config.channels
     if args.driver_kind == "camera":
         from beobot_drake.hardware.drivers.camera import CameraDriver
@@ -189,13 +188,14 @@ def _replay(args: argparse.Namespace, brain_factory: BrainFactory | None) -> int
     from beobot_drake.world.loaded_world import load_world
 
     scenario, config = _setup(args)
+    stage = StagedOutput(args.out)  # a bad --out fails now, not after the replay
     report = replay_log(args.log, scenario, load_world(scenario.world.campus),
                         _need_brain(brain_factory, "replay"), config=config)
     summary = {"log": str(args.log), "events": report.events, "replayed": report.replayed,
                "sim_time_s": report.sim_time_s, "wall_time_s": report.wall_time_s,
                "speedup": report.speedup, "motor_commands": len(report.commands),
                "channels": station_counts(report.loop)}
-    with StagedOutput(args.out) as stage:
+    with stage:
         with open(stage.path / "commands.csv", "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(("t", "v", "omega"))

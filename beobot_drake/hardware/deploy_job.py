@@ -17,7 +17,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario, Timing
@@ -25,6 +24,7 @@ from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, Make
 from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
+from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
@@ -80,9 +80,10 @@ def deploy(scenario: Scenario, brain_factory: BrainFactory, options: DeployOptio
     ``config`` defaults to the scenario's ``hardware`` settings.
     """
     config = config or scenario.hardware
+    bus = open_bus(config.lcm_url)
+    stage = StagedOutput(options.out)  # a bad --out fails now, not after the run
     scenario = with_measured_latencies(scenario)
     world = load_world(scenario.world.campus)
-    bus = DrakeLcm(config.lcm_url)
     clock = StationClock()
     loop = MakeHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
                             clock=clock)
@@ -101,7 +102,7 @@ def deploy(scenario: Scenario, brain_factory: BrainFactory, options: DeployOptio
     sim = Simulator(loop.diagram)
     sim.set_target_realtime_rate(options.realtime_rate)
     stop = options.duration or scenario.duration or float("inf")
-    with StagedOutput(options.out) as stage:
+    with stage:
         clock.start_now()
         sim.Initialize()
         start = time.perf_counter()

@@ -32,6 +32,7 @@ from beobot_drake.config import Scenario
 from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, MakeHardwareLoop
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
+from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.hardware.station_clock import StationClock, wall_utime
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import MotorCommand
@@ -73,7 +74,7 @@ class Recorder:
 def record(lcm_url: str, path: str | Path, *, duration: float = 0.0,
            overwrite: bool = False) -> int:
     """Record the bus at ``lcm_url`` for ``duration`` s (0: until Ctrl-C); return the count."""
-    bus = DrakeLcm(lcm_url)
+    bus = open_bus(lcm_url)
     rec = Recorder(bus, path, overwrite=overwrite)
     end = time.monotonic() + duration if duration > 0 else float("inf")
     try:

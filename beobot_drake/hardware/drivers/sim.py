@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import time
 
-from pydrake.lcm import DrakeLcm
-
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.hardware_config import HardwareConfig
+from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.loaded_world import load_world
@@ -25,10 +24,10 @@ CHUNK_S = 0.5
 def run_sim_driver(scenario: Scenario, config: HardwareConfig, *, duration: float = 0.0,
                    realtime_rate: float = 1.0) -> dict:
     """Run until ``duration`` sim seconds (0: ``scenario.duration``, else until Ctrl-C)."""
+    bus = open_bus(config.lcm_url)
     world = load_world(scenario.world.campus)
     clock = StationClock()
-    driver = MakeSimDriver(scenario, world, DrakeLcm(config.lcm_url), config=config,
-                           clock=clock)
+    driver = MakeSimDriver(scenario, world, bus, config=config, clock=clock)
     clock.start_now()
     sim = make_simulator(driver, scenario)
     sim.set_target_realtime_rate(realtime_rate)
