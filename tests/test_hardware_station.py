@@ -3,6 +3,7 @@
 Everything runs on an in-process ``memq://`` bus; nothing touches the network.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -115,9 +116,10 @@ def _scan(stamp: float, front: float = 5.0) -> LaserScan:
 def _publish_sensors(bus, config: HardwareConfig, utime: int, seq: int, scan: bool = True,
                      imu: bool = True, encoders: bool = True) -> None:
     ch = config.channels
-    if scan:  # both lasers: the watchdog requires each enabled sensor
-        for channel in (ch.laser_scan, ch.low_laser_scan):
-            bus.Publish(channel, encode_laser_scan(_scan(0.0), utime=utime, seq=seq))
+    if scan:  # both lasers, each within its device's range
+        bus.Publish(ch.laser_scan, encode_laser_scan(_scan(0.0), utime=utime, seq=seq))
+        low = dataclasses.replace(_scan(0.0), range_max=config.low_hokuyo.range_max)
+        bus.Publish(ch.low_laser_scan, encode_laser_scan(low, utime=utime, seq=seq))
     if imu:
         bus.Publish(ch.imu, encode_imu(ImuReading(0.0, 0.3, 0.0), utime=utime, seq=seq))
     if encoders:
@@ -183,7 +185,8 @@ def test_commands_are_clamped_and_stop_within_the_stated_time_when_scans_stop():
                if last_scan < c.stamp < last_scan + w.stale_factor * 0.05 - w.period)
     assert all(c.v == 0.0 and c.omega == 0.0 for c in rig.commands if c.stamp > stopped[0])
     status = [s for s in rig.status if s.stamp > stopped[0]][-1]
-    assert status.state == STATE_STALE and status.stale == ("laser_scan", "low_laser_scan")
+    lasers = tuple(p for p in ("laser_scan", "low_laser_scan") if p in w.required_sensors)
+    assert status.state == STATE_STALE and status.stale == lasers
     assert (status.command_v, status.output_v) == (2.0, 0.0)
     rig.run(2.0)  # scans again: the watchdog lets commands through
     assert rig.commands[-1].v == lim.max_speed and rig.status[-1].state == STATE_OK
@@ -193,8 +196,8 @@ def test_nothing_moves_before_every_required_sensor_has_reported():
     rig = Rig(MotorCommand(0.0, 0.5, 0.0))
     rig.sim.AdvanceTo(0.5)
     assert rig.commands and all(c.v == 0.0 for c in rig.commands)
-    assert set(rig.status[-1].stale) == {"laser_scan", "low_laser_scan", "imu",
-                                         "wheel_encoders"}
+    assert set(rig.status[-1].stale) == set(rig.config.watchdog.required_sensors) - {
+        "camera_image"}
 
 
 def test_estop_stops_until_released():
