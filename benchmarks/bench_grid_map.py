@@ -4,8 +4,9 @@
 both sides, trees, and 15 pedestrians. The robot moves at 0.85 m/s with one
 scan every 50 ms. Each stage is timed separately, median over the scans:
 validation, ray update, shift, blur (Eq. 8) and snapshot (D copy + blur +
-message). ``total`` is all of them, in the order the GridMap system runs
-them.
+message). ``low_update`` is the low laser's validation and ray update into
+its layer (issue 17; 0.25 m, 10 m range). ``total`` is all of them, in the
+order the GridMap system runs them.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import time
 
 import numpy as np
 
-from beobot_drake.config import LrfConfig
+from beobot_drake.config import LrfConfig, StationConfig
 from beobot_drake.messages import LaserScan
 from beobot_drake.navigation.blur import blur_map
 from beobot_drake.navigation.grid_config import GridMapConfig
@@ -39,10 +40,10 @@ def _walkway(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     return boxes, np.vstack([trees, people])
 
 
-def _scans(n: int) -> list:
+def _scans(n: int, config: LrfConfig) -> list:
     rng = np.random.default_rng(0)
     boxes, circles = _walkway(rng)
-    lrf = LrfModel(LrfConfig())
+    lrf = LrfModel(config)
     out = []
     for i in range(n):
         x = SPEED * PERIOD * i
@@ -56,10 +57,12 @@ def _scans(n: int) -> list:
 def run(n: int = 300) -> dict:
     """Median ms per scan of each grid map stage and of the whole update."""
     cfg = GridMapConfig()
-    scans = _scans(n)
+    scans = _scans(n, StationConfig().lrf)
+    low_scans = _scans(n, StationConfig().low_lrf)
     mapper = GridMapper(cfg)
     mount = (cfg.lrf_mount_x, 0.0)
-    stages = ("validate", "update", "move", "blur", "snapshot", "total")
+    low_mount = (cfg.low_lrf_mount_x, 0.0)
+    stages = ("validate", "update", "move", "low_update", "blur", "snapshot", "total")
     times = {k: [] for k in stages}
     for i, scan in enumerate(scans):
         psi = 0.02 * math.sin(i / 20)
@@ -70,12 +73,15 @@ def run(n: int = 300) -> dict:
         t2 = time.perf_counter()
         obstacles = mapper.update(beams.points + mount, beams.clear_dirs, mount, psi)
         t3 = time.perf_counter()
-        mapper.snapshot(scan.stamp, 0.0, psi, obstacles)
+        low = validate_scan(low_scans[i], expected_beams=cfg.low_expected_beams)
+        mapper.update(low.points + low_mount, low.clear_dirs, low_mount, psi, low=True)
         t4 = time.perf_counter()
-        blur_map(mapper.occupancy, cfg.nsize)
+        mapper.snapshot(scan.stamp, 0.0, psi, obstacles)
         t5 = time.perf_counter()
-        for k, dt in zip(stages, (t1 - t0, t3 - t2, t2 - t1, t5 - t4, t4 - t3, t4 - t0),
-                         strict=True):
+        blur_map(mapper.occupancy, cfg.nsize)
+        t6 = time.perf_counter()
+        for k, dt in zip(stages, (t1 - t0, t3 - t2, t2 - t1, t4 - t3, t6 - t5, t5 - t4,
+                                  t5 - t0), strict=True):
             times[k].append(dt)
     result = {f"{k}_ms": 1e3 * float(np.median(v)) for k, v in times.items()}
     result.update(calls=n, beams=len(scans[0].ranges), target_total_ms=1.0)

@@ -16,6 +16,7 @@ from benchmarks import (
     bench_grid_map,
     bench_landmarks,
     bench_localization,
+    bench_low_sensing,
     bench_planner,
     bench_real_road,
     bench_replay,
@@ -36,6 +37,7 @@ def main() -> None:
                            "platform": platform.platform()},
                "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
     for name, fn in (("timed", bench_timed.run), ("sensors", bench_sensors.run),
+                     ("low_sensing", bench_low_sensing.run),
                      ("station", lambda: bench_station.run(args.sim_seconds)),
                      ("grid_map", bench_grid_map.run), ("planner", bench_planner.run),
                      ("road", bench_road.run), ("real_road", bench_real_road.run),
