@@ -15,6 +15,7 @@ import json
 import sys
 
 from beobot_drake.config import CROWDS, DRIVERS, Scenario, ScenarioError, load_scenario
+from beobot_drake.termination import Terminated, signal_exit, stop_signals_unwind
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -115,7 +116,22 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``beobot`` command ``argv`` (default: ``sys.argv[1:]``); return its exit code.
+
+    SIGTERM and SIGINT unwind (a run's staging directory is removed) and end in
+    one line and exit code 128 + the signal's number.
+    """
     argv = sys.argv[1:] if argv is None else argv
+    with stop_signals_unwind():
+        try:
+            return _command(argv)
+        except (Terminated, KeyboardInterrupt) as err:
+            message, code = signal_exit(err)
+            print(f"beobot: {message}", file=sys.stderr)
+            return code
+
+
+def _command(argv: list[str]) -> int:
     if argv[:1] == ["timing"]:
         from beobot_drake.analysis.timing_report import timing_main
 

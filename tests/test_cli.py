@@ -1,6 +1,10 @@
 """``beobot`` command line: simulate, schedule, timing; bad input fails clearly."""
 
 import json
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -79,3 +83,34 @@ def test_record_writes_a_static_meshcat_replay(tmp_path, capsys):
     text = html.read_text()
     assert len(text) > 100_000 and "meshcat" in text.lower()
     assert str(html) in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_stop_signal_removes_the_partial_output_and_prints_one_line(tmp_path, signum, code):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "beobot_drake.cli", "simulate", "--duration", "600",
+         "--no-progress", "--out", str(out), "--set", "station.camera.enabled=false",
+         "--set", "manual_driver.localize=false"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".run.partial-*")):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.2)
+    time.sleep(1.0)  # into the simulation loop
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code
+    name = signal.Signals(signum).name
+    assert err.strip() == f"beobot: stopped by {name}; partial output removed"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_refuses_an_out_that_is_a_file_before_running(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.write_text("mine")
+    start = time.monotonic()
+    assert main(["simulate", "--duration", "60", "--out", str(out)]) == 2
+    assert time.monotonic() - start < 10  # before the world, training or the run
+    assert f"output directory {out}: exists and is not a directory" in capsys.readouterr().err
+    assert out.read_text() == "mine"
