@@ -5,15 +5,25 @@ a tiny builder that writes one file; the locking, staging and renaming are the
 real code that ``ensure_artifacts`` runs.
 """
 
+import json
 import os
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
-from beobot_drake.vision_artifacts import build_once, lock_path
+from beobot_drake.vision_artifacts import (
+    LANDMARKS_FILE,
+    MANIFEST_FILE,
+    UnusableSet,
+    build_once,
+    load_artifacts,
+    lock_path,
+    save_artifacts,
+)
 
 # A process that builds the cache through build_once. It reports "ready" once its imports
 # are done and waits for a line on stdin, so that the test can release both processes into
@@ -124,3 +134,48 @@ def test_an_incomplete_directory_is_rebuilt(tmp_path: Path) -> None:
     (directory / "segment_classifier.npz").write_bytes(b"")
     assert build_once(directory, _load, _builder("a", calls)) == "a"
     assert sorted(os.listdir(directory)) == ["value.txt"]
+
+
+def _tiny_set(directory: Path) -> None:
+    """A real (tiny) classifier and landmark database saved by ``save_artifacts``."""
+    import numpy as np
+
+    from beobot_drake.perception.landmark_database import _from_rows
+    from beobot_drake.perception.segment_classifier import (
+        GIST_DIM,
+        SegmentClassifierConfig,
+        train,
+    )
+
+    rng = np.random.default_rng(0)
+    gists = rng.normal(size=(40, GIST_DIM))
+    classifier = train(gists, ["A"] * 20 + ["B"] * 20, SegmentClassifierConfig(pca_dims=4), rng)
+    frames = SimpleNamespace(route="A", segment_ids=(), s=np.zeros(0), poses=np.zeros((0, 3)))
+    landmarks = _from_rows(frames, [], [], [])  # an empty database: the file is what counts
+    save_artifacts(directory, classifier, landmarks, {"frames": 40})
+
+
+def test_a_truncated_artifact_is_named_and_trained_anew(tmp_path: Path, capsys) -> None:
+    directory = tmp_path / "set"
+    _tiny_set(directory)
+    assert load_artifacts(directory) is not None
+    landmarks = directory / LANDMARKS_FILE
+    landmarks.write_bytes(landmarks.read_bytes()[:100])
+    with pytest.raises(UnusableSet, match=f"{landmarks}: does not match the checksum"):
+        load_artifacts(directory)
+    built: list[Path] = []
+    found = build_once(directory, load_artifacts,
+                       lambda staging: (built.append(staging), _tiny_set(staging)))
+    assert found is not None and len(built) == 1
+    assert f"vision artifacts: {landmarks}: does not match" in capsys.readouterr().err
+
+
+def test_an_unreadable_artifact_without_checksums_is_named(tmp_path: Path) -> None:
+    # A set cached before the manifest held checksums.
+    directory = tmp_path / "set"
+    _tiny_set(directory)
+    manifest = directory / MANIFEST_FILE
+    manifest.write_text(json.dumps({"frames": 40}))
+    (directory / LANDMARKS_FILE).write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(UnusableSet, match=f"{directory / LANDMARKS_FILE}: unreadable"):
+        load_artifacts(directory)
