@@ -26,6 +26,7 @@ from beobot_drake.localization.localization_config import (
 )
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.grid_config import GridMapConfig
+from beobot_drake.navigation.map_lateral_config import MapLateralConfig
 from beobot_drake.navigation.planner_config import PlannerConfig
 from beobot_drake.oracles import ORACLES
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
@@ -216,6 +217,7 @@ class NavigationConfig:
     grid: GridMapConfig = field(default_factory=GridMapConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     goal: GoalManagerConfig = field(default_factory=GoalManagerConfig)
+    map_lateral: MapLateralConfig = field(default_factory=MapLateralConfig)
 
 
 @dataclass

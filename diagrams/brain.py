@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from beobot_drake.config import Scenario
@@ -50,13 +51,17 @@ class Brain:
 
 def MakeBrain(scenario: Scenario, route: Route, schedule: dict[str, ScheduleEntry], *,
               artifacts: VisionArtifacts | None, trace: TimingTrace | None,
-              sensors: tuple[str, ...] = SENSOR_PORTS) -> Brain:
+              sensors: tuple[str, ...] = SENSOR_PORTS,
+              buildings: np.ndarray | None = None) -> Brain:
     """Build the brain for ``scenario`` on ``route``; ``sensors`` are the station ports present.
 
     ``artifacts`` (the trained segment classifier and landmark database) is
-    required unless the location oracle is used.
+    required unless the location oracle is used. ``buildings`` are the map's
+    building outlines (``Campus.building_boxes``) the map-lateral matcher reads;
+    without them it never has an estimate.
     """
-    parts = BrainParts(route, artifacts, trace)
+    parts = BrainParts(route, artifacts, trace,
+                       np.zeros((0, 5)) if buildings is None else buildings)
     mods = [spec.build(schedule, parts) for spec in brain_specs(scenario)]
     return _wire("brain", {m.get_name(): m for m in mods},
                  set(sensors) | _inputs_needed(scenario))
@@ -120,7 +125,7 @@ def AddBrainToBuilder(builder: DiagramBuilder, scenario: Scenario, world: Loaded
         raise ValueError(f"oracles = {scenario.oracles!r}: oracles read the simulator's "
                          "ground truth and cannot run on a hardware station")
     brain = MakeBrain(scenario, world.route(scenario.route), scenario_schedule(scenario),
-                      artifacts=artifacts, trace=trace)
+                      artifacts=artifacts, trace=trace, buildings=world.campus.building_boxes())
     system = builder.AddSystem(brain.diagram)
     inputs = {name: system.GetInputPort(name) for name in brain.sensor_inputs}
     return inputs, system.GetOutputPort("motor_command")

@@ -107,7 +107,7 @@ def MakeClosedLoop(scenario: Scenario, world: LoadedWorld, *,
                           brain_log=log, streams=streams)
 
     brain = MakeBrain(scenario, route, schedule, artifacts=artifacts, trace=trace,
-                      sensors=_sensors(st))
+                      sensors=_sensors(st), buildings=world.campus.building_boxes())
     br = b.AddSystem(brain.diagram)
     for name in brain.sensor_inputs:
         b.Connect(st.GetOutputPort(name), br.GetInputPort(name))

@@ -14,7 +14,9 @@ loop build them.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from beobot_drake.config import Scenario, Timing
 from beobot_drake.schedule import ModuleTiming, ScheduleEntry, build_schedule
@@ -26,6 +28,7 @@ from beobot_drake.systems.imu import ImuSensor
 from beobot_drake.systems.landmark_matcher import LandmarkMatcher
 from beobot_drake.systems.lrf import LaserScanner, LowLaserScanner
 from beobot_drake.systems.manual_driver import ManualDriver
+from beobot_drake.systems.map_lateral import MapLateralSystem
 from beobot_drake.systems.mcl import MonteCarloLocalizer
 from beobot_drake.systems.odometry import FusedOdometry
 from beobot_drake.systems.oracles import OracleLocation, OracleRoad
@@ -52,6 +55,9 @@ class BrainParts:
     route: Route
     artifacts: VisionArtifacts | None
     trace: TimingTrace | None
+    # The map's building outlines (N, 5) for the map-lateral matcher; none: it never
+    # has an estimate.
+    buildings: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
 
 
 @dataclass(frozen=True)
@@ -135,6 +141,13 @@ def brain_specs(s: Scenario) -> list[ModuleSpec]:
                                                             trace=p.trace)))
     else:
         specs += _localization(s)
+    if nav.map_lateral.enabled and s.station.lrf.enabled:
+        specs.append(ModuleSpec(MapLateralSystem, nav.map_lateral.timing,
+                                lambda t, p: MapLateralSystem(
+                                    route=p.route, buildings=p.buildings,
+                                    config=nav.map_lateral, timing=t,
+                                    lrf_mount_x=nav.grid.lrf_mount_x, trace=p.trace,
+                                    seed=seed)))
     return specs + [
         ModuleSpec(GoalManagerSystem, nav.goal.timing, lambda t, p: GoalManagerSystem(
             route=p.route, config=nav.goal, timing=t, trace=p.trace, seed=seed)),

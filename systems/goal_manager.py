@@ -1,7 +1,8 @@
 """Goal manager module (§3.2.3, last part).
 
 Runs at 20 Hz, the rate of the planner it feeds. It reads the latest
-location, road estimate, fused odometry and IMU heading, and publishes the
+location, road estimate, fused odometry, IMU heading and (beyond the paper)
+the map-lateral offset, and publishes the
 intermediate goal, the map heading, turns and the stop; the algorithm is
 ``beobot_drake.navigation.goal_manager``. Any input may be missing: the
 degraded modes of §3.2.3 take over.
@@ -27,6 +28,7 @@ class GoalManagerSystem(TimedModule):
         - road_estimate
         - odometry
         - imu
+        - map_lateral
         output_ports:
         - nav_goal
     """
@@ -39,7 +41,7 @@ class GoalManagerSystem(TimedModule):
                  trace: TimingTrace | None = None, seed: int = 0) -> None:
         self._manager = GoalManager(route, config)
         super().__init__(timing=timing or config.timing, model_value=None, trace=trace, seed=seed)
-        for name in ("location", "road_estimate", "odometry", "imu"):
+        for name in ("location", "road_estimate", "odometry", "imu", "map_lateral"):
             self.DeclareTimedAbstractInput(name)
 
     def initial_memory(self) -> GoalState:
@@ -50,7 +52,8 @@ class GoalManagerSystem(TimedModule):
         imu = inputs["imu"]
         memory, goal = self._manager.step(
             memory, t, location=inputs["location"], road=inputs["road_estimate"],
-            odometry=inputs["odometry"], imu_heading=None if imu is None else imu.heading)
+            odometry=inputs["odometry"], imu_heading=None if imu is None else imu.heading,
+            map_lateral=inputs["map_lateral"])
         return goal, memory
 
     def state(self, context) -> GoalState:

@@ -43,5 +43,12 @@ class GoalManagerConfig:
     road_corridor: bool = True
     corridor_margin_m: float = 0.5
     stop_tolerance_m: float = 0.3
+    # Beyond the paper (goal_manager.py): a map-lateral estimate older than
+    # this is not used; the speed caps while the robot is off the road by the
+    # map-lateral offset, and while it holds a heading with neither road nor
+    # location (a robot that knows neither must not drive at cruise speed).
+    map_lateral_max_age_s: float = 1.0
+    off_road_speed: float = 0.5
+    lost_speed: float = 0.4
     map_half_width_m: float = 4.8
     timing: Timing = field(default_factory=lambda: periodic(20.0, offset=0.002))

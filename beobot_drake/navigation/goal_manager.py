@@ -15,6 +15,15 @@ It owns the topological path (the route: its endpoints and its edge list,
   as a corridor (the road estimate's centre, the map's road width) that the
   planner's A* prefers to stay in.
 
+Beyond the paper, a valid map-lateral estimate (the LRF matched to the map's
+buildings, ``map_lateral.py``) replaces the road lines' lateral lock: Eq. 7's
+correction and the corridor's centre then come from the robot's offset from
+the route centre, so a lock taken off the centre no longer carries the robot
+along a parallel line (issue 17). It also keeps the corridor while the road
+estimate is not followed. The robot slows to ``off_road_speed`` while that
+offset puts it outside the road, and to ``lost_speed`` while it has neither
+road nor location (holding a heading blind).
+
 Degraded modes (§3.2.3, last paragraph): with no localization the robot keeps
 to the road (no turns, no stop); with no road estimate either, it holds the
 heading it had when the system started. While the location estimate is not
@@ -32,6 +41,7 @@ import numpy as np
 
 from beobot_drake.messages import LocationEstimate, Odometry, RoadEstimate
 from beobot_drake.navigation.goal_config import GoalManagerConfig
+from beobot_drake.navigation.map_lateral import MapLateral
 from beobot_drake.navigation.nav_goal import NavGoal
 from beobot_drake.world.topological_map import Intersection, Route, wrap_angle
 
@@ -77,7 +87,8 @@ class GoalManager:
 
     def step(self, state: GoalState, t: float, *, location: LocationEstimate | None,
              road: RoadEstimate | None, odometry: Odometry | None,
-             imu_heading: float | None) -> tuple[GoalState, NavGoal | None]:
+             imu_heading: float | None,
+             map_lateral: MapLateral | None = None) -> tuple[GoalState, NavGoal | None]:
         """One update; returns the new state and the goal (None while no heading is known)."""
         heading = odometry.heading if odometry is not None else imu_heading
         if heading is None:
@@ -111,25 +122,45 @@ class GoalManager:
                                         state.turned_s)
         if abs(wrap_angle(road_dir - state.map_heading)) > cfg.realign_rad:
             state = replace(state, map_heading=road_dir)
+        lateral = self._map_lateral(map_lateral, t, loc)
         if usable_road is not None:
             desired, mode = usable_road.heading, "road"
+            if lateral is not None:
+                desired = _eq7(usable_road.road_direction, lateral, cfg.goal_distance_m)
         elif loc is not None:
             desired, mode = road_dir, "route"
+            if lateral is not None:
+                desired = _eq7(road_dir, lateral, cfg.goal_distance_m)
         else:
             desired, mode = state.hold_heading, "heading_hold"
-        speed = cfg.cruise_speed
+        speed = cfg.cruise_speed if mode != "heading_hold" else min(cfg.cruise_speed,
+                                                                     cfg.lost_speed)
         distance = cfg.goal_distance_m
+        corridor = None
         if loc is not None:
             remaining = self.route.length - loc.s
             distance = float(np.clip(remaining, cfg.stop_tolerance_m, distance))
             speed = min(speed, max(0.2, 0.5 * remaining))
-        corridor = None
-        if mode == "road" and loc is not None and cfg.road_corridor:
-            half = 0.5 * float(self.route.width_at(loc.s)) - cfg.corridor_margin_m
-            if half > 0.0:
-                corridor = (-float(usable_road.lateral), half)
+            road_half = 0.5 * float(self.route.width_at(loc.s))
+            if lateral is not None and abs(lateral) > road_half:
+                speed = min(speed, cfg.off_road_speed)
+            centre = (-lateral if lateral is not None
+                      else -float(usable_road.lateral) if mode == "road" else None)
+            half = road_half - cfg.corridor_margin_m
+            if cfg.road_corridor and centre is not None and half > 0.0:
+                corridor = (centre, half)
         return state, self._goal(t, state.map_heading, desired, speed, distance=distance,
                                  mode=mode, corridor=corridor)
+
+    def _map_lateral(self, estimate: MapLateral | None, t: float,
+                     loc: LocationEstimate | None) -> float | None:
+        """The map-lateral offset (m, + left of the route centre) if valid, fresh and
+        localized; else None."""
+        if estimate is None or loc is None or not estimate.valid:
+            return None
+        if not t - estimate.stamp <= self.config.map_lateral_max_age_s:
+            return None
+        return float(estimate.lateral)
 
     def _reached_goal(self, loc: LocationEstimate | None, odometry: Odometry | None,
                       state: GoalState) -> bool:
@@ -199,3 +230,9 @@ class GoalManager:
         return NavGoal(stamp=t, map_heading=float(map_heading), goal=(f, lat),
                        speed=float(speed), stop=stop, turning=turning, mode=mode,
                        corridor=corridor)
+
+
+def _eq7(road_direction: float, lateral: float, long_g_m: float) -> float:
+    """Eq. 7 (§3.2.1) with the map-lateral offset: theta_road = theta_psi + atan(delta /
+    long(g)), delta = -lateral (the route centre's offset from the robot)."""
+    return float(road_direction + math.atan(-lateral / long_g_m))

@@ -196,6 +196,12 @@ class Campus:
         c = np.array([[f.cx, f.cy, f.r, f.z_min, f.z_max] for f in circles])
         return b.reshape(-1, 7), c.reshape(-1, 5)
 
+    def building_boxes(self) -> np.ndarray:
+        """The buildings' outlines, boxes (N, 5) [cx, cy, yaw, hx, hy]: the map the
+        brain's map-lateral matcher reads (``navigation/map_lateral.py``)."""
+        fps = [b.footprint() for b in self.buildings]
+        return np.array([[f.cx, f.cy, f.yaw, f.hx, f.hy] for f in fps]).reshape(-1, 5)
+
     def to_dict(self) -> dict:
         """The YAML document for this campus (``load_campus`` reads it back)."""
         def color(c: Color) -> list[int]:
