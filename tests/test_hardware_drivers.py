@@ -13,6 +13,7 @@ import pytest
 from drake import lcmt_image_array
 from pydrake.lcm import DrakeLcm
 
+from beobot_drake.cli import main as beobot
 from beobot_drake.datasets.shared_data import shared_data_dir
 from beobot_drake.hardware.converters import (
     decode_imu,
@@ -164,6 +165,19 @@ def test_hokuyo_gd_polls_one_scan_per_request():
     assert server.commands == [b"BM", b"GD0000108001", b"GD0000108001", b"QT"]
     bus.HandleSubscriptions(0)
     assert len(got) == 2 and driver.rejected == 0
+
+
+def test_hokuyo_driver_low_runs_the_low_laser_on_its_channel(capsys):
+    """Issue 17: ``beobot driver hokuyo --low`` reads ``hardware.low_hokuyo`` and publishes
+    on ``LOW_LASER_SCAN`` (the default is the LRF's ``hardware.hokuyo``, ``LASER_SCAN``)."""
+    server = ScipResponder(scans=0)
+    server.start()
+    assert beobot(["driver", "hokuyo", "--low", "--set", "hardware.low_hokuyo.host=127.0.0.1",
+                   "--set", f"hardware.low_hokuyo.port={server.port}", "--mode", "gd",
+                   "--scans", "2", "--lcm-url", "memq://"]) == 0
+    server.join(timeout=5)
+    assert server.commands == [b"BM", b"GD0000108001", b"GD0000108001", b"QT"]
+    assert "published 2 scans on LOW_LASER_SCAN" in capsys.readouterr().out
 
 
 def test_camera_driver_publishes_the_video_at_30_hz_as_320x240():
