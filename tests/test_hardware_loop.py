@@ -166,6 +166,51 @@ def test_replay_cli_reports_commands_and_timing(live, tmp_path):
     assert (out / "trace.csv").is_file()
 
 
+def _replay_cli(log, out, capsys) -> tuple[dict, str]:
+    assert _cli(["replay", str(log), "--out", str(out)] + [
+        a for o in OVERLAYS for a in ("--set", o)]) == 0
+    return json.loads((out / "summary.json").read_text()), capsys.readouterr().err
+
+
+def test_a_log_cut_mid_event_replays_its_whole_events_and_warns(live, tmp_path, capsys):
+    log = live[5]
+    data = log.read_bytes()
+    cut = tmp_path / "cut.lcmlog"
+    cut.write_bytes(data[:len(data) // 2])
+    summary, err = _replay_cli(cut, tmp_path / "replay", capsys)
+    assert 0 < summary["trailing_bytes"] and summary["events"] < live[6].count
+    assert f"beobot replay: warning: {cut}: the log ends mid-event" in err
+
+
+def test_an_event_stamped_out_of_time_order_is_skipped_and_counted(live, tmp_path, capsys):
+    import lcm
+
+    bad = tmp_path / "jump.lcmlog"
+    out = lcm.EventLog(str(bad), "w")
+    n = 0
+    for i, event in enumerate(lcm.EventLog(str(live[5]), "r")):
+        # One event 2 minutes ahead (the was an hour; a replay that follows it
+        # simulates the gap, and 2 minutes keep a regression quick to fail).
+        jump = 120_000_000 if i == 200 else 0
+        out.write_event(event.timestamp + jump, event.channel, event.data)
+        n += 1
+    out.close()
+    summary, err = _replay_cli(bad, tmp_path / "replay", capsys)
+    assert summary["out_of_order"] == 1 and summary["events"] == n
+    assert summary["sim_time_s"] < LIVE_S + 1.0  # not 2 minutes ahead
+    assert (f"beobot replay: warning: {bad}: skipped 1 of {n} events stamped out of time "
+            "order") in err
+
+
+def test_time_ordered_skips_the_fewest_events():
+    from beobot_drake.hardware.log_scan import time_ordered
+
+    assert time_ordered([0, 1, 2, 3600, 4, 5]) == [True, True, True, False, True, True]
+    assert time_ordered([0, 1, 2, -3600, 4, 5]) == [True, True, True, False, True, True]
+    assert time_ordered([5, 5, 6]) == [True, True, True] and time_ordered([]) == []
+    assert sum(time_ordered([9, 1, 2, 3, 0, 4])) == 4
+
+
 def test_cli_errors_are_clear(capsys, tmp_path):
     assert _cli(["replay", str(tmp_path / "none.lcmlog")]) == 2
     assert "none.lcmlog: no such LCM log" in capsys.readouterr().err

@@ -184,7 +184,7 @@ def _record(args: argparse.Namespace) -> int:
 
 def _replay(args: argparse.Namespace, brain_factory: BrainFactory | None) -> int:
     from beobot_drake.hardware.deploy_job import station_counts, write_schedule
-    from beobot_drake.hardware.record_replay import replay_log
+    from beobot_drake.hardware.record_replay import replay_log, replay_warnings
     from beobot_drake.world.loaded_world import load_world
 
     scenario, config = _setup(args)
@@ -194,7 +194,10 @@ def _replay(args: argparse.Namespace, brain_factory: BrainFactory | None) -> int
     summary = {"log": str(args.log), "events": report.events, "replayed": report.replayed,
                "sim_time_s": report.sim_time_s, "wall_time_s": report.wall_time_s,
                "speedup": report.speedup, "motor_commands": len(report.commands),
-               "channels": station_counts(report.loop)}
+               "channels": station_counts(report.loop), "out_of_order": report.out_of_order,
+               "trailing_bytes": report.trailing_bytes}
+    for warning in replay_warnings(args.log, report):
+        print(f"beobot replay: warning: {warning}", file=sys.stderr)
     with stage:
         with open(stage.path / "commands.csv", "w", newline="") as f:
             w = csv.writer(f)

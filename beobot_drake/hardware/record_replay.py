@@ -8,7 +8,8 @@ published into a private ``memq://`` bus feeding a fresh hardware loop (the
 hardware station plus the brain a factory builds), each at its logged time,
 as fast as the brain computes. The commands the station publishes are
 collected and reported with the timing trace. pydrake binds no log playback
-system, hence this loop.
+system, hence this loop. Events stamped out of time order are skipped and a
+cut-off last event is reported (``log_scan.py``).
 
 Log time -> diagram time uses the ``time_origin_utime`` of the log's first
 ``STATUS`` heartbeat, so a replay lands on the diagram times of the recorded
@@ -33,6 +34,7 @@ from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, Make
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.lcm_bus import open_bus
+from beobot_drake.hardware.log_scan import scan_log
 from beobot_drake.hardware.station_clock import StationClock, wall_utime
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import MotorCommand
@@ -99,6 +101,10 @@ class ReplayReport:
     wall_time_s: float
     # (diagram time, v, omega) of every MOTOR_COMMAND the station published.
     commands: list[MotorCommand]
+    # Events skipped as stamped out of time order, and the bytes of a cut-off
+    # last event (hardware/log_scan.py).
+    out_of_order: int = 0
+    trailing_bytes: int = 0
 
     @property
     def speedup(self) -> float:
@@ -131,6 +137,7 @@ def replay_log(path: str | Path, scenario: Scenario, world: LoadedWorld,
     config = config or scenario.hardware
     ch = config.channels
     clock = StationClock(log_origin_utime(path, ch.status))
+    scan = scan_log(path)
     bus = DrakeLcm("memq://")
     loop = MakeHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
                             clock=clock)
@@ -143,9 +150,9 @@ def replay_log(path: str | Path, scenario: Scenario, world: LoadedWorld,
     sim.Initialize()
     start = time.perf_counter()
     events = replayed = 0
-    for event in _events(path):
+    for event, in_order in zip(_events(path), scan.in_order, strict=True):
         events += 1
-        if event.channel not in inputs:
+        if not in_order or event.channel not in inputs:
             continue
         t = clock.to_time(event.timestamp)
         if t > sim.get_context().get_time():
@@ -154,7 +161,21 @@ def replay_log(path: str | Path, scenario: Scenario, world: LoadedWorld,
         replayed += 1
     sim.AdvanceTo(sim.get_context().get_time() + settle)
     wall = time.perf_counter() - start
-    return ReplayReport(loop, events, replayed, sim.get_context().get_time(), wall, commands)
+    return ReplayReport(loop, events, replayed, sim.get_context().get_time(), wall, commands,
+                        scan.out_of_order, scan.trailing_bytes)
+
+
+def replay_warnings(path: str | Path, report: ReplayReport) -> list[str]:
+    """What the operator must know about the log ``report`` replayed, one line each."""
+    out = []
+    if report.trailing_bytes:
+        out.append(f"{path}: the log ends mid-event ({report.trailing_bytes} bytes after the "
+                   f"last whole event): the recording was cut; replayed its {report.events} "
+                   "whole events")
+    if report.out_of_order:
+        out.append(f"{path}: skipped {report.out_of_order} of {report.events} events stamped "
+                   "out of time order")
+    return out
 
 
 def _events(path: str | Path) -> Iterator[lcm.Event]:
