@@ -67,6 +67,9 @@ class CameraConfig:
     height: int = 240
     fov_deg: float = 60.0
     timing: Timing = field(default_factory=lambda: periodic(30.0))
+    # Plausibility (issue 14): width x height is the declared size; a frame whose
+    # pixels span fewer grey levels than this is blank (black, covered lens) and dropped.
+    min_contrast: int = 8
 
 
 @dataclass
@@ -81,6 +84,10 @@ class LrfConfig:
     range_noise_std: float = 0.01
     dropout_prob: float = 0.002
     timing: Timing = field(default_factory=lambda: periodic(20.0))
+    # Plausibility (issue 14): num_beams and range_min/range_max are the declared
+    # bounds; a scan with more beams than this fraction without a usable range
+    # (NaN, -inf, 0, below range_min) is a blind or covered laser and is dropped.
+    max_invalid_fraction: float = 0.5
 
 
 @dataclass
@@ -93,6 +100,11 @@ class ImuConfig:
     gyro_bias: float = math.radians(0.05)
     accel_noise_std: float = 0.05
     timing: Timing = field(default_factory=lambda: periodic(50.0))
+    # Plausibility (issue 14): gyro range (rad/s), compass range (rad), and the
+    # largest step of the compass against the integrated gyro between samples (rad).
+    max_yaw_rate: float = 5.0
+    max_abs_heading: float = 2.0 * math.pi
+    max_heading_jump: float = math.radians(15.0)
 
 
 @dataclass
@@ -103,6 +115,9 @@ class EncoderConfig:
     # Per-wheel tick-to-distance scale error (wheel radius calibration), drawn
     # once per run; ground slip itself is station.drive.wheel_slip_std.
     scale_error_std: float = 0.01
+    # Plausibility (issue 14): the fastest a wheel counter can count (ticks/s);
+    # the 0.89 m/s top speed on 0.17 m wheels is about 3,400.
+    max_tick_rate: float = 12000.0
 
 
 @dataclass
@@ -247,6 +262,9 @@ class Scenario:
     # Give up after route length / speed x this factor.
     timeout_factor: float = 3.0
     oracles: list[str] = field(default_factory=list)
+    # Sensor faults the sim station injects, as ``beobot simulate --fault`` specs
+    # (``beobot_drake/faults/fault_spec.py``), e.g. ``camera:black@120+30``.
+    faults: list[str] = field(default_factory=list)
     world: WorldConfig = field(default_factory=WorldConfig)
     station: StationConfig = field(default_factory=StationConfig)
     manual_driver: ManualDriverConfig = field(default_factory=ManualDriverConfig)

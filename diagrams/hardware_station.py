@@ -50,13 +50,14 @@ from beobot_drake.hardware.converters import (
 )
 from beobot_drake.hardware.hardware_config import HardwareConfig, validate_hardware
 from beobot_drake.hardware.image_codec import check_image_array
-from beobot_drake.hardware.inbox import ChannelInbox, Decoder
+from beobot_drake.hardware.inbox import ChannelInbox, Check, Decoder
 from beobot_drake.hardware.station_clock import StationClock, periodic_seq
 from beobot_drake.hardware.status_codec import encode_status
 from beobot_drake.messages import EncoderReading
 from beobot_drake.systems.lcm_converters import MessageEncoder, ReceivedMessage
 from beobot_drake.systems.lcm_images import ColorImageToMessage, ImageArrayFromBytes
 from beobot_drake.systems.lcm_serializers import BytesSerializer, InboxSerializer
+from beobot_drake.systems.sensor_gate import sensor_bounds
 from beobot_drake.systems.watchdog import ESTOP, SafetyWatchdog
 
 # Both lasers send ``laser_scan_t`` (the low one on its own channel, issue 17).
@@ -110,8 +111,9 @@ def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None
     iface = b.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     inboxes: dict[str, ChannelInbox] = {}
 
-    def subscribe(name: str, channel: str, decode: Decoder) -> OutputPort:
-        inbox = ChannelInbox(channel, decode, clock, config.max_message_bytes)
+    def subscribe(name: str, channel: str, decode: Decoder, check: Check | None = None
+                  ) -> OutputPort:
+        inbox = ChannelInbox(channel, decode, clock, config.max_message_bytes, check)
         inboxes[name] = inbox
         sub = b.AddNamedSystem(f"{name}_subscriber",
                                LcmSubscriberSystem(channel, InboxSerializer(inbox, lcm), iface))
@@ -125,10 +127,13 @@ def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None
         if port == "camera_image":
             cam = scenario.station.camera
             received = subscribe(port, channel, partial(check_image_array, width=cam.width,
-                                                        height=cam.height))
+                                                        height=cam.height,
+                                                        min_contrast=cam.min_contrast))
             out = _add_image_chain(b, received, channel, cam.width, cam.height)
         else:
-            received = subscribe(port, channel, _DECODERS[port])
+            # Issue 14: data outside the sensor's declared bounds is dropped and counted.
+            received = subscribe(port, channel, _DECODERS[port],
+                                 sensor_bounds(port, scenario.station).check)
             conv = b.AddSystem(ReceivedMessage(output_name=port, model_value=_MODELS[port]))
             b.Connect(received, conv.get_input_port())
             out = conv.get_output_port()

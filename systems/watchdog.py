@@ -6,9 +6,15 @@ DESIGN.md "Hardware deployment", Safety; the rules are in
 ``estop`` and the sensor inputs are the subscribers' ``Received`` values. A
 periodic update (``config.period``) notes when each channel's accepted count
 moves; the outputs are computed at evaluation time from those arrival times,
-so the command goes to zero at most ``stale_factor`` x period +
-``config.period`` after a required sensor's last message. ``status`` is a
-``WatchdogStatus`` for the heartbeat.
+so the command goes to zero at most min(``stale_factor`` x period,
+``max_stale``) + ``config.period`` after a required sensor's last accepted
+message (a message outside the sensor's bounds is not accepted: issue 14),
+and from the start for a ``stop_if_absent`` sensor the station lacks
+(``periods`` has no entry for it: the LRF switched off). A stale
+``degraded_sensors`` entry caps the speed instead.
+``status`` is a ``WatchdogStatus`` for the heartbeat. The hardware station
+and the sim station (``diagrams/sim_station.py``) both put it before the
+motors.
 """
 
 from pydrake.common.value import Value
@@ -32,7 +38,8 @@ MAX_ERROR_CHARS = 500
 
 
 class SafetyWatchdog(LeafSystem):
-    """Zero velocity on stale required sensors or e-stop; clamp everything else.
+    """Zero velocity on stale or missing required sensors or e-stop; a speed cap on a stale
+    degradable sensor; clamp everything else.
 
     .. pydrake_system::
 
@@ -51,8 +58,12 @@ class SafetyWatchdog(LeafSystem):
         super().__init__()
         self.set_name("watchdog")
         self._limits = limits
-        self._max_age = {s: config.stale_factor * periods[s]
-                         for s in config.required_sensors if s in periods}
+        self._required = tuple(config.required_sensors)
+        self._degraded_speed = config.degraded_max_speed
+        self._max_age = {s: min(config.stale_factor * periods[s], config.max_stale)
+                         for s in (*config.required_sensors, *config.degraded_sensors)
+                         if s in periods}
+        self._missing = tuple(s for s in config.stop_if_absent if s not in periods)
         # Same model value as the sim drive's input; the brain may still send None first.
         self._cmd = self.DeclareAbstractInputPort("motor_command",
                                                   Value[object](MotorCommand(0.0, 0.0, 0.0)))
@@ -70,7 +81,7 @@ class SafetyWatchdog(LeafSystem):
             prerequisites_of_calc=prereqs | {p.ticket() for p in self._inputs.values()})
 
     def _observe(self, context, state) -> EventStatus:
-        accepted = {name: port.Eval(context).accepted for name, port in self._inputs.items()}
+        accepted = {name: self._received(context, name).accepted for name in self._inputs}
         arrivals = state.get_abstract_state(self._arrivals).get_value()
         state.get_mutable_abstract_state(self._arrivals).set_value(
             observe(arrivals, accepted, context.get_time()))
@@ -80,10 +91,19 @@ class SafetyWatchdog(LeafSystem):
         t = context.get_time()
         stale = stale_sensors(context.get_abstract_state(self._arrivals).get_value(), t,
                               self._max_age)
-        estop_msg = self._inputs[ESTOP].Eval(context).message
+        estop_msg = self._received(context, ESTOP).message
         estop = estop_msg is not None and estop_msg.engaged
-        state = watchdog_state(stale, estop)
-        return state, stale, estop, safe_command(t, self._command(context), state, self._limits)
+        required = self._missing + tuple(s for s in stale if s in self._required)
+        degraded = tuple(s for s in stale if s not in self._required)
+        state = watchdog_state(required, estop, degraded)
+        command = safe_command(t, self._command(context), state, self._limits,
+                               self._degraded_speed)
+        return state, required + degraded, estop, command
+
+    def _received(self, context, name: str) -> Received:
+        # An unconnected input (the sim station has no e-stop) has received nothing.
+        port = self._inputs[name]
+        return port.Eval(context) if port.HasValue(context) else Received(name)
 
     def _command(self, context) -> MotorCommand | None:
         # An unconnected input (no brain wired) is no command: the motors stay stopped.
@@ -95,7 +115,7 @@ class SafetyWatchdog(LeafSystem):
     def _calc_status(self, context, output) -> None:
         state, stale, estop, out = self._decide(context)
         age = ages(context.get_abstract_state(self._arrivals).get_value(), context.get_time())
-        received = {name: port.Eval(context) for name, port in self._inputs.items()}
+        received = {name: self._received(context, name) for name in self._inputs}
         health = tuple(ChannelHealth(r.channel, r.received, r.rejected, r.dropped,
                                      age[name] if r.accepted else -1.0)
                        for name, r in received.items())

@@ -46,14 +46,27 @@ class CommandLimits:
 
 @dataclass
 class WatchdogConfig:
-    """Zero velocity when a required sensor is stale or the e-stop is engaged."""
+    """Zero velocity when a required sensor is stale or the e-stop is engaged; a speed
+    cap when a sensor the brain can drive without is stale (§3.2.3, last paragraph)."""
 
     # A sensor is stale when its newest accepted message is older than
-    # stale_factor x its period.
+    # stale_factor x its period, and never later than max_stale (s): a sensor
+    # configured slower than that cannot guard a moving robot.
     stale_factor: float = 3.0
+    max_stale: float = 0.5
     # How often the watchdog looks at the sensors (s); detection lags by at most this.
     period: float = 0.01
-    required_sensors: list[str] = field(default_factory=lambda: list(SENSOR_PORTS))
+    # Stale: zero velocity. The lasers guard against collisions; odometry
+    # (encoders + IMU) carries every local map.
+    required_sensors: list[str] = field(
+        default_factory=lambda: [p for p in SENSOR_PORTS if p != "camera_image"])
+    # A station without one of these never moves: the LRF is the only guard
+    # against collisions (§3.2.2); the low laser may be off (the paper's robot).
+    stop_if_absent: list[str] = field(default_factory=lambda: ["laser_scan"])
+    # Stale: the brain drives on (road following and localization degrade to
+    # odometry) but at most degraded_max_speed (m/s), the LRF still guarding.
+    degraded_sensors: list[str] = field(default_factory=lambda: ["camera_image"])
+    degraded_max_speed: float = 0.5
     # Heartbeat (STATUS channel) period, s.
     status_period: float = 0.1
 
@@ -128,9 +141,16 @@ def validate_hardware(c: HardwareConfig, source: str = "hardware") -> None:
     for key in ("period", "status_period"):
         if not getattr(w, key) > 0:
             raise bad(f"watchdog.{key}", getattr(w, key), "must be > 0")
-    for s in w.required_sensors:
-        if s not in SENSOR_PORTS:
-            raise bad("watchdog.required_sensors", s, f"unknown sensor; valid: {SENSOR_PORTS}")
+    for key in ("required_sensors", "degraded_sensors", "stop_if_absent"):
+        for s in getattr(w, key):
+            if s not in SENSOR_PORTS:
+                raise bad(f"watchdog.{key}", s, f"unknown sensor; valid: {SENSOR_PORTS}")
+    both = set(w.required_sensors) & set(w.degraded_sensors)
+    if both:
+        raise bad("watchdog.degraded_sensors", sorted(both), "also in required_sensors")
+    if not (w.max_stale > 0 and 0 <= w.degraded_max_speed <= c.limits.max_speed):
+        raise bad("watchdog.max_stale/degraded_max_speed", (w.max_stale, w.degraded_max_speed),
+                  "need max_stale > 0 and 0 <= degraded_max_speed <= limits.max_speed")
     lim = c.limits
     for key in ("max_speed", "max_reverse_speed", "max_yaw_rate"):
         v = getattr(lim, key)

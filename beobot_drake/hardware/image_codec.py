@@ -4,7 +4,11 @@ Frames travel in Drake's own image message so Drake's tools (``drake-lcm-spy``,
 ``LcmImageArrayToImages``) read them. ``ImageArrayEncoder`` wraps pydrake's
 ``ImageToLcmImageArrayT``; ``check_image_array`` validates a received message
 completely before any C++ code touches it, because Drake's C++ deserializer
-aborts the process on a truncated message instead of raising.
+aborts the process on a truncated message instead of raising. A zlib frame is
+inflated at most to the declared frame size plus one byte (issue 14: a 972 kB
+message that inflates to 1 GB stalled the loop for 4.8 s and grew the process
+to 2 GB), and a frame with ``min_contrast`` > 0 must span that many grey levels
+(``plausibility.ImageBounds``: a black or covered camera is dropped).
 """
 
 import zlib
@@ -16,8 +20,9 @@ from pydrake.systems.lcm import _Serializer_
 from pydrake.systems.sensors import ImageRgb8U, ImageToLcmImageArrayT, PixelType
 
 from beobot_drake.hardware.converters import MessageRejected, decode_lcm
+from beobot_drake.hardware.plausibility import ImageBounds, Implausible
 from beobot_drake.hardware.station_clock import StationClock
-from beobot_drake.messages import Immutable
+from beobot_drake.messages import Image, Immutable
 
 _CHANNELS = {lcmt_image.PIXEL_FORMAT_RGB: 3, lcmt_image.PIXEL_FORMAT_RGBA: 4}
 _COMPRESSIONS = (lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED, lcmt_image.COMPRESSION_METHOD_ZLIB)
@@ -61,7 +66,7 @@ class ImageArrayEncoder:
 
 
 def check_image_array(data: bytes, channel: str, clock: StationClock, *, width: int,
-                      height: int) -> tuple[RawImageArray, int]:
+                      height: int, min_contrast: int = 0) -> tuple[RawImageArray, int]:
     """Validate one RGB(A) uint8 ``width`` x ``height`` frame, raw or zlib-compressed."""
     msg = decode_lcm(lcmt_image_array, data, channel)
     if msg.num_images != 1:
@@ -83,20 +88,34 @@ def check_image_array(data: bytes, channel: str, clock: StationClock, *, width: 
     if img.compression_method not in _COMPRESSIONS:
         raise MessageRejected(channel, "images[0].compression_method", img.compression_method,
                               "only NOT_COMPRESSED or ZLIB is accepted")
-    pixels = len(_pixels(img, channel))
-    if pixels != stride * height:
-        raise MessageRejected(channel, "images[0].data", f"{pixels} pixel bytes",
+    pixels = _pixels(img, channel, stride * height)
+    if len(pixels) != stride * height:
+        raise MessageRejected(channel, "images[0].data", f"{len(pixels)} pixel bytes",
                               f"expected {stride * height}")
+    if min_contrast > 0:
+        rgb = np.frombuffer(pixels, np.uint8).reshape(height, width, -1)[..., :3]
+        try:
+            ImageBounds(width, height, min_contrast).check(Image(0.0, rgb))
+        except Implausible as err:
+            raise MessageRejected(channel, f"images[0].{err.field}", err.value,
+                                  str(err).partition(": ")[2]) from None
     if msg.header.utime < 0:
         raise MessageRejected(channel, "header.utime", msg.header.utime, "must be >= 0")
     return RawImageArray(clock.to_time(msg.header.utime), msg.header.seq, data), msg.header.seq
 
 
-def _pixels(img: lcmt_image, channel: str) -> bytes:
+def _pixels(img: lcmt_image, channel: str, expected: int) -> bytes:
+    """The frame's pixel bytes; zlib data is inflated to at most ``expected`` + 1 bytes."""
     if img.compression_method == lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED:
         return img.data
+    inflater = zlib.decompressobj()
     try:
-        return zlib.decompress(img.data)
+        pixels = inflater.decompress(img.data, expected + 1)
     except zlib.error as err:
         raise MessageRejected(channel, "images[0].data", f"{len(img.data)} bytes",
                               f"not valid zlib data: {err}") from None
+    if len(pixels) > expected or inflater.unconsumed_tail:
+        raise MessageRejected(channel, "images[0].data", f"{len(img.data)} zlib bytes",
+                              f"inflate to more than the {expected} bytes of a "
+                              f"{img.width} x {img.height} frame")
+    return pixels

@@ -4,10 +4,14 @@ DESIGN.md "Hardware deployment", Safety: a malformed, truncated, oversized or
 NaN-containing message is rejected and counted; it never crashes the loop and
 never reaches the brain, which only ever sees ``Received.message``, the newest
 message that passed its decoder. Sequence-number gaps count as dropped
-(lost in transport). ``offer`` is meant to be subscribed to the raw channel
-(``DrakeLcm.Subscribe``) so it sees every message, even those a slower
-diagram step never samples; it never raises, because LCM calls it from C.
-Pure Python; the Drake side is ``systems/lcm_serializers.py``.
+(lost in transport). A message that decodes but lies outside its sensor's
+declared physical bounds (``plausibility.py``, issue 14) is rejected the same
+way: ``check(message, previous accepted message)``. ``offer`` is meant to be
+subscribed to the raw channel (``DrakeLcm.Subscribe``) so it sees every
+message, even those a slower diagram step never samples; it never raises,
+because LCM calls it from C. ``admit`` is the same bookkeeping for a message
+that needs no decoding (the sim station's ``SensorGate``). Pure Python; the
+Drake side is ``systems/lcm_serializers.py``.
 """
 
 from __future__ import annotations
@@ -16,11 +20,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from beobot_drake.hardware.converters import MessageRejected
+from beobot_drake.hardware.plausibility import Implausible
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.messages import Immutable
 
 # decode(data, channel, clock) -> (message, sequence number); raises MessageRejected.
 Decoder = Callable[[bytes, str, StationClock], tuple[object, int]]
+# check(message, previous accepted message or None); raises Implausible.
+Check = Callable[[object, object], None]
 
 
 @dataclass(frozen=True)
@@ -39,13 +46,30 @@ class Received(Immutable):
         return self.received - self.rejected
 
 
+def admit(r: Received, message: object, check: Check | None) -> Received:
+    """``r`` after one more ``message`` arrived: accepted, or rejected by ``check``."""
+    r = replace(r, received=r.received + 1)
+    if check is not None:
+        try:
+            check(message, r.message)
+        except Implausible as err:
+            return reject(r, f"{r.channel}: {err}")
+    return replace(r, message=message)
+
+
+def reject(r: Received, why: str) -> Received:
+    """``r`` with its newest arrival counted as rejected for ``why``."""
+    return replace(r, rejected=r.rejected + 1, last_error=why)
+
+
 class ChannelInbox:
     """Feeds every message of ``channel`` through ``decode``; ``latest`` is the result."""
 
     def __init__(self, channel: str, decode: Decoder, clock: StationClock,
-                 max_bytes: int) -> None:
+                 max_bytes: int, check: Check | None = None) -> None:
         self.channel = channel
         self._decode = decode
+        self._check = check
         self._clock = clock
         self._max_bytes = max_bytes
         self._last_seq: int | None = None
@@ -53,23 +77,24 @@ class ChannelInbox:
 
     def offer(self, data: bytes) -> Received:
         """Validate one message; return (and keep) the updated ``Received``."""
-        r = replace(self.latest, received=self.latest.received + 1)
+        r = self.latest
         try:
             if len(data) > self._max_bytes:
                 raise MessageRejected(self.channel, "size", f"{len(data)} bytes",
                                       f"larger than max_message_bytes ({self._max_bytes})")
             message, seq = self._decode(data, self.channel, self._clock)
         except MessageRejected as err:
-            return self._reject(r, str(err))
+            return self._keep(reject(replace(r, received=r.received + 1), str(err)))
         except Exception as err:  # a decoder bug must not kill the loop either
-            return self._reject(r, f"{self.channel}: decoder failed: {type(err).__name__}: {err}")
+            return self._keep(reject(replace(r, received=r.received + 1),
+                                     f"{self.channel}: decoder failed: {type(err).__name__}: "
+                                     f"{err}"))
         # A sender restart (seq going back) is not a loss.
         if self._last_seq is not None and seq > self._last_seq + 1:
             r = replace(r, dropped=r.dropped + seq - self._last_seq - 1)
         self._last_seq = seq
-        self.latest = replace(r, message=message)
-        return self.latest
+        return self._keep(admit(r, message, self._check))
 
-    def _reject(self, r: Received, why: str) -> Received:
-        self.latest = replace(r, rejected=r.rejected + 1, last_error=why)
-        return self.latest
+    def _keep(self, r: Received) -> Received:
+        self.latest = r
+        return r

@@ -1,10 +1,19 @@
 """The safety watchdog's rules, in plain Python (DESIGN.md "Hardware deployment").
 
-- A required sensor is stale when no new message was accepted for longer than
-  ``stale_factor`` x its period; arrival is what counts, so a driver that
-  keeps sending old stamps cannot hide, and clock offsets between computers
-  cannot trip it.
+- A sensor is stale when no new message was accepted for longer than
+  ``stale_factor`` x its period (at most ``max_stale``); arrival is what
+  counts, so a driver that keeps sending old stamps cannot hide, and clock
+  offsets between computers cannot trip it. Messages outside the sensor's
+  physical bounds are not accepted (``plausibility.py``, issue 14), so a blind
+  laser or a runaway gyro goes stale like a silent one. A
+  ``stop_if_absent`` sensor (the LRF) the station does not have at all is
+  stale from the start.
 - Stale required sensor, engaged e-stop or no brain command yet: zero velocity.
+- Stale degradable sensor (the camera): the brain falls back (§3.2.3, last
+  paragraph: road following and localization go on from odometry, the LRF
+  still guards), and the speed is capped at ``degraded_max_speed``: the paper
+  is silent on the speed, and a slower robot gives the LRF and the planner
+  more time for what the camera no longer sees.
 - Otherwise the brain's command is clamped to the robot's limits (§4: 0.89 m/s).
 ``systems/watchdog.py`` runs these rules in the diagram.
 """
@@ -15,7 +24,12 @@ import math
 from collections.abc import Mapping
 
 from beobot_drake.hardware.hardware_config import CommandLimits
-from beobot_drake.hardware.safety_messages import STATE_ESTOP, STATE_OK, STATE_STALE
+from beobot_drake.hardware.safety_messages import (
+    STATE_DEGRADED,
+    STATE_ESTOP,
+    STATE_OK,
+    STATE_STALE,
+)
 from beobot_drake.messages import MotorCommand
 
 # Per sensor: (accepted count seen last, time the count last changed).
@@ -51,14 +65,20 @@ def clamp(v: float, omega: float, limits: CommandLimits) -> tuple[float, float]:
     return v, omega
 
 
-def watchdog_state(stale: tuple[str, ...], estop: bool) -> int:
-    """``STATE_ESTOP`` beats ``STATE_STALE`` beats ``STATE_OK``."""
-    return STATE_ESTOP if estop else STATE_STALE if stale else STATE_OK
+def watchdog_state(stale: tuple[str, ...], estop: bool, degraded: tuple[str, ...] = ()) -> int:
+    """``STATE_ESTOP`` beats ``STATE_STALE`` (a ``stale`` required sensor) beats
+    ``STATE_DEGRADED`` (a ``degraded`` sensor stale) beats ``STATE_OK``."""
+    if estop:
+        return STATE_ESTOP
+    return STATE_STALE if stale else STATE_DEGRADED if degraded else STATE_OK
 
 
 def safe_command(t: float, command: MotorCommand | None, state: int,
-                 limits: CommandLimits) -> MotorCommand:
+                 limits: CommandLimits, degraded_max_speed: float = 0.0) -> MotorCommand:
     """The command the motors get at ``t``."""
-    if state != STATE_OK or command is None:
+    if state not in (STATE_OK, STATE_DEGRADED) or command is None:
         return MotorCommand(t, 0.0, 0.0)
-    return MotorCommand(t, *clamp(command.v, command.omega, limits))
+    v, omega = clamp(command.v, command.omega, limits)
+    if state == STATE_DEGRADED:
+        v = min(max(v, -degraded_max_speed), degraded_max_speed)
+    return MotorCommand(t, v, omega)

@@ -11,7 +11,11 @@ from dataclasses import dataclass
 
 from beobot_drake.messages import Immutable
 
-STATE_OK, STATE_STALE, STATE_ESTOP = 0, 1, 2
+# STATE_DEGRADED (issue 14): only a sensor the brain can drive without is stale; the
+# command is capped at watchdog.degraded_max_speed. status_t.lcm declares the same values.
+STATE_OK, STATE_STALE, STATE_ESTOP, STATE_DEGRADED = 0, 1, 2, 3
+STATE_NAMES = {STATE_OK: "ok", STATE_STALE: "stop", STATE_ESTOP: "estop",
+               STATE_DEGRADED: "degraded"}
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,7 @@ class WatchdogStatus(Immutable):
     stamp: float
     state: int
     estop: bool
+    # Every stale sensor, required or degradable (``missing`` ones included).
     stale: tuple[str, ...]
     command_v: float
     command_omega: float

@@ -7,13 +7,7 @@ diagram time of the recorded run.
 
 from beobot_drake.hardware.beobot_lcm import status_t
 from beobot_drake.hardware.converters import MessageRejected, decode_lcm
-from beobot_drake.hardware.safety_messages import (
-    STATE_ESTOP,
-    STATE_OK,
-    STATE_STALE,
-    ChannelHealth,
-    WatchdogStatus,
-)
+from beobot_drake.hardware.safety_messages import STATE_NAMES, ChannelHealth, WatchdogStatus
 from beobot_drake.hardware.station_clock import StationClock
 
 
@@ -36,7 +30,7 @@ def encode_status(status: WatchdogStatus, *, utime: int, seq: int, origin_utime:
 def decode_status(data: bytes, channel: str, clock: StationClock) -> tuple[WatchdogStatus, int]:
     """A heartbeat as a ``WatchdogStatus`` and the sender's ``time_origin_utime``."""
     m = decode_lcm(status_t, data, channel)
-    if m.state not in (STATE_OK, STATE_STALE, STATE_ESTOP):
+    if m.state not in STATE_NAMES:
         raise MessageRejected(channel, "state", m.state, "not a status_t.STATE_* value")
     channels = tuple(ChannelHealth(*row) for row in zip(
         m.channels, m.received, m.rejected, m.dropped, m.age, strict=True))

@@ -112,3 +112,35 @@ def validate_scan(scan: LaserScan, *, expected_beams: int = 0,
     return ValidBeams(points=np.stack([r_hit * np.cos(a_hit), r_hit * np.sin(a_hit)], axis=1),
                       clear_dirs=np.stack([np.cos(a_clear), np.sin(a_clear)], axis=1),
                       dropped=int(r.size - np.count_nonzero(hit)))
+
+
+# A finite range this far beyond the device's range_max is not a measurement.
+_BEYOND_RANGE_FACTOR = 1.5
+
+
+def check_scan_bounds(scan: LaserScan, *, num_beams: int, range_min: float, range_max: float,
+                      max_invalid_fraction: float) -> None:
+    """Refuse (``ScanError``) a scan outside the laser's declared physical bounds (issue 14).
+
+    The beam count must be ``num_beams``; the scan's own limits must lie within
+    the device's [``range_min``, ``range_max``]; and at most
+    ``max_invalid_fraction`` of the beams may have no usable range: NaN, -inf,
+    a range <= 0 (the URG "no data" code), below ``range_min``, or finite and
+    far beyond ``range_max``. +inf and ranges at ``range_max`` are no-return
+    beams, which are data (open space). A blind or covered laser reports all
+    ranges 0 or NaN, and nothing else would stop a planner that trusts it.
+    """
+    r = _ranges(scan, num_beams, _finite_field(scan, "angle_increment"))
+    tol = 1e-6 * max(1.0, range_max)
+    if not (range_min - tol <= float(scan.range_min) and float(scan.range_max) <= range_max + tol):
+        raise ScanError(f"laser_scan.range_min/range_max: ({scan.range_min!r}, "
+                        f"{scan.range_max!r}) outside the device's ({range_min}, {range_max})")
+    finite = np.isfinite(r)
+    with np.errstate(invalid="ignore"):
+        usable = (r == np.inf) | (finite & (r > 0.0) & (r >= range_min)
+                                  & (r <= _BEYOND_RANGE_FACTOR * range_max))
+    invalid = r.size - int(np.count_nonzero(usable))
+    if invalid > max_invalid_fraction * r.size:
+        raise ScanError(f"laser_scan.ranges: {invalid} of {r.size} beams have no usable range "
+                        f"(NaN, -inf, <= 0 or below range_min {range_min}): a blind or covered "
+                        f"laser (limit {max_invalid_fraction:.0%})")

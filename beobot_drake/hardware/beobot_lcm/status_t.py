@@ -23,6 +23,8 @@ class status_t(object):
     STATE_OK = 0
     STATE_STALE = 1
     STATE_ESTOP = 2
+    STATE_DEGRADED = 3
+    """ Only a degradable sensor (the camera) is stale: the speed is capped. """
 
     def __init__(self):
         self.utime = 0
@@ -45,7 +47,7 @@ class status_t(object):
         """ LCM Type: boolean """
         self.stale = ""
         """
-        Comma-separated required sensors older than their limit.
+        Comma-separated sensors older than their limit (required or degradable).
         LCM Type: string
         """
 

@@ -1,0 +1,141 @@
+"""Declared physical bounds of each sensor, and the checks against them (issue 14).
+
+The safety layer's second line after message validation (``converters.py``):
+a message that decodes fine can still be physically impossible (every range 0,
+5 beams from a 1,081-beam laser, a yaw rate of 1e300 rad/s, a compass jump the
+gyro did not feel, a wheel counter that counts faster than the wheel can turn,
+a blank frame). Such data is dropped and counted like a malformed message, so
+when it persists the watchdog sees the sensor as lost (``safety.py``). The
+hardware inbox (``inbox.py``) and the sim station's ``SensorGate`` run the same
+checks. Pure functions of plain numbers; ``check(message, previous)`` takes the
+channel's previous accepted message for the checks that compare two samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from beobot_drake.messages import EncoderReading, Image, ImuReading, LaserScan
+from beobot_drake.navigation.scan_validation import ScanError, check_scan_bounds
+
+# Frames are checked for contrast on every 4th pixel of every 4th row.
+_CONTRAST_STRIDE = 4
+
+
+class Implausible(ValueError):
+    """A message outside its sensor's declared bounds; ``field`` and ``value`` say where."""
+
+    def __init__(self, field: str, value: object, why: str) -> None:
+        super().__init__(f"{field} = {value!r}: {why}")
+        self.field, self.value = field, value
+
+
+@dataclass(frozen=True)
+class ScanBounds:
+    """LRF: beam count, range limits (m), largest fraction of beams without a range."""
+
+    num_beams: int
+    range_min: float
+    range_max: float
+    max_invalid_fraction: float
+
+    def check(self, scan: LaserScan, previous: object = None) -> None:
+        try:
+            check_scan_bounds(scan, num_beams=self.num_beams, range_min=self.range_min,
+                              range_max=self.range_max,
+                              max_invalid_fraction=self.max_invalid_fraction)
+        except ScanError as err:
+            field, _, why = str(err).partition(": ")
+            raise Implausible(field.removeprefix("laser_scan."),
+                              f"{np.size(scan.ranges)} beams", why) from None
+
+
+@dataclass(frozen=True)
+class ImuBounds:
+    """Gyro range (rad/s), compass range (rad), largest compass step against the gyro (rad)."""
+
+    max_yaw_rate: float
+    max_abs_heading: float
+    max_heading_jump: float
+
+    def check(self, reading: ImuReading, previous: ImuReading | None = None) -> None:
+        rate, heading = reading.yaw_rate, reading.heading
+        if not abs(rate) <= self.max_yaw_rate:
+            raise Implausible("yaw_rate", rate, f"beyond the gyro's +-{self.max_yaw_rate} rad/s")
+        if not abs(heading) <= self.max_abs_heading:
+            raise Implausible("heading", heading,
+                              f"beyond the compass's +-{self.max_abs_heading:.4g} rad")
+        if previous is None or not reading.stamp > previous.stamp:
+            return
+        # The compass must move as the gyro says it turned (trapezoid over the gap).
+        dt = reading.stamp - previous.stamp
+        predicted = previous.heading + 0.5 * (previous.yaw_rate + rate) * dt
+        jump = math.remainder(heading - predicted, 2.0 * math.pi)
+        if abs(jump) > self.max_heading_jump:
+            raise Implausible("heading", heading,
+                              f"{math.degrees(jump):+.1f} deg from the gyro's prediction "
+                              f"{predicted:.4f} over {dt:.3f} s (limit "
+                              f"{math.degrees(self.max_heading_jump):.1f} deg)")
+
+
+@dataclass(frozen=True)
+class EncoderBounds:
+    """The fastest a wheel counter can count (ticks/s), over at most ``max_gap`` seconds.
+
+    The gap is capped so that a counter reset (counts back to 0) stays
+    implausible however long ago the last accepted reading was: the counts
+    must come back within ``max_tick_rate`` x ``max_gap`` of it (6,000 ticks,
+    1.6 m of wheel travel, by default). While the encoders are stale the
+    watchdog holds the robot, so a counter that returns after a real dropout
+    is within that. A reset in the first 1.6 m of a run is not caught.
+    """
+
+    max_tick_rate: float
+    max_gap: float = 0.5
+
+    def check(self, reading: EncoderReading, previous: EncoderReading | None = None) -> None:
+        if previous is None:
+            return
+        dt = min(reading.stamp - previous.stamp, self.max_gap)
+        for side in ("left_ticks", "right_ticks"):
+            step = abs(getattr(reading, side) - getattr(previous, side))
+            # One tick of slack: a count may land just after a read.
+            if step > 1 and not (dt > 0 and (step - 1) / dt <= self.max_tick_rate):
+                raise Implausible(side, getattr(reading, side),
+                                  f"{step} ticks in {dt:.4f} s from {getattr(previous, side)}: "
+                                  f"faster than {self.max_tick_rate:g} ticks/s")
+
+
+@dataclass(frozen=True)
+class ImageBounds:
+    """Frame size (px) and the fewest grey levels a real scene spans; a frame may not
+    repeat the previous one (the sim camera has no noise, so a robot standing still in
+    a still scene reads as a frozen camera: the watchdog then caps a speed that is 0)."""
+
+    width: int
+    height: int
+    min_contrast: int
+
+    def check(self, image: Image, previous: Image | None = None) -> None:
+        rgb = np.asarray(image.rgb)
+        if rgb.shape != (self.height, self.width, 3) or rgb.dtype != np.uint8:
+            raise Implausible("rgb", f"{rgb.dtype} {rgb.shape}",
+                              f"expected uint8 ({self.height}, {self.width}, 3)")
+        sample = rgb[::_CONTRAST_STRIDE, ::_CONTRAST_STRIDE]
+        spread = int(sample.max()) - int(sample.min())
+        if spread < self.min_contrast:
+            raise Implausible("rgb", f"{spread} grey levels",
+                              f"a blank frame (black or covered lens): fewer than "
+                              f"{self.min_contrast}")
+        # Sensor noise never repeats a frame to the bit: this one is a frozen camera's.
+        if (previous is not None and image.stamp != previous.stamp
+                and np.array_equal(rgb, previous.rgb)):
+            raise Implausible("rgb", f"frame of {image.stamp:.3f} s",
+                              f"the same pixels as the frame of {previous.stamp:.3f} s: a "
+                              "frozen camera")
+
+
+SensorBounds = ScanBounds | ImuBounds | EncoderBounds | ImageBounds
