@@ -8,12 +8,14 @@ run removes its staging directory and leaves any earlier complete output
 untouched. A committed run replaces the previous run in the target: the files
 the previous run listed in its manifest and this run did not write are
 removed, so no old frames or charts sit beside a new summary; files that no
-run wrote are left alone.
+run wrote are left alone. The manifest records each file's size, so a reader
+can tell a file cut after the run (``file_completeness``).
 
 The target is checked when the ``StagedOutput`` is made, so a command can
 refuse a bad ``--out`` before a long run instead of after it.
 """
 
+import json
 import os
 import shutil
 import tempfile
@@ -21,8 +23,8 @@ from pathlib import Path
 from types import TracebackType
 
 COMPLETE_MARKER = "summary.json"
-# The committed run's files, one relative path a line (hidden: not a result).
-MANIFEST = ".run_files"
+# The committed run's files: {"files": {relative path: bytes}} (hidden: not a result).
+MANIFEST = ".run_manifest.json"
 
 
 class OutputDirError(ValueError):
@@ -68,15 +70,16 @@ class StagedOutput:
         marker = self.target / COMPLETE_MARKER
         if marker.exists():
             marker.unlink()  # the old marker must not vouch for a half-replaced dir
-        previous = _read_manifest(self.target)
+        previous = set(_read_manifest(self.target))
         staged = sorted(p for p in self.path.rglob("*") if p.is_file())
-        names = {p.relative_to(self.path).as_posix() for p in staged}
+        sizes = {p.relative_to(self.path).as_posix(): p.stat().st_size for p in staged}
         staged_marker = self.path / COMPLETE_MARKER
         for src in staged:
             if src != staged_marker:
                 self._move(src)
-        _remove_stale(self.target, previous - names)
-        (self.target / MANIFEST).write_text("".join(f"{n}\n" for n in sorted(names)))
+        _remove_stale(self.target, previous - set(sizes))
+        (self.target / MANIFEST).write_text(json.dumps({"files": sizes}, indent=1,
+                                                       sort_keys=True) + "\n")
         if staged_marker.exists():
             self._move(staged_marker)
         shutil.rmtree(self.path, ignore_errors=True)
@@ -94,9 +97,32 @@ class StagedOutput:
             self.path = None
 
 
-def _read_manifest(target: Path) -> set[str]:
-    path = target / MANIFEST
-    return set(path.read_text().split("\n")) - {""} if path.is_file() else set()
+def _read_manifest(target: Path) -> dict[str, int]:
+    """{relative path: bytes} of the run committed to ``target``; {} if none is readable."""
+    try:
+        files = json.loads((target / MANIFEST).read_text())["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    return files if isinstance(files, dict) else {}
+
+
+def file_completeness(path: str | Path) -> str | None:
+    """None if ``path``, a file at the top of a run directory, is whole as its run wrote it;
+    else one line saying why it may not be."""
+    path = Path(path)
+    if not (path.parent / MANIFEST).is_file():
+        return (f"{path}: no {MANIFEST} beside it, so whether it is complete is unknown (a "
+                "run that did not finish, or one written before run manifests)")
+    expected = _read_manifest(path.parent).get(path.name)
+    if expected is None:
+        return f"{path}: not among the files its run directory's {MANIFEST} lists"
+    if not (path.parent / COMPLETE_MARKER).is_file():
+        return f"{path}: its run did not finish committing (no {COMPLETE_MARKER})"
+    size = path.stat().st_size
+    if size != expected:
+        return (f"{path}: incomplete: {size} of the {expected} bytes its run wrote (cut or "
+                "changed since)")
+    return None
 
 
 def _remove_stale(target: Path, names: set[str]) -> None:

@@ -28,6 +28,7 @@ from beobot_drake.analysis.trace_io import (
     load_schedule,
     load_trace,
 )
+from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 
 HOP = 0.001  # transport delay between an output and the module triggered by it
 LANDMARK_LATENCY = 2.99
@@ -346,3 +347,22 @@ def test_cli_errors_exit_2_without_traceback(tmp_path, capsys):
     assert timing_main([str(good), "--window", "3", "1"]) == 2
     assert "T1 must be after T0" in capsys.readouterr().err
     assert timing_main(["--window", "1"]) == 2  # argparse usage error
+
+
+def test_cli_says_a_trace_cut_at_a_row_boundary_is_incomplete(tmp_path, capsys):
+    out = tmp_path / "run"
+    with StagedOutput(out) as stage:
+        write_trace(stage.path / "trace.csv", synthetic_rows())
+        (stage.path / COMPLETE_MARKER).write_text("{}")
+        stage.commit()
+    trace = out / "trace.csv"
+    assert timing_main([str(trace)]) == 0
+    assert "warning" not in capsys.readouterr().err
+    lines = trace.read_text().splitlines(keepends=True)
+    trace.write_text("".join(lines[:len(lines) // 2]))  # whole rows: the CSV still parses
+    assert timing_main([str(trace)]) == 0
+    err = capsys.readouterr().err
+    assert f"beobot timing: warning: {trace}: incomplete: " in err and "bytes its run wrote" in err
+    loose = write_trace(tmp_path / "loose.csv", synthetic_rows())
+    assert timing_main([str(loose)]) == 0
+    assert "whether it is complete is unknown" in capsys.readouterr().err

@@ -30,6 +30,7 @@ from beobot_drake.analysis.trace_io import (
     load_schedule,
     load_trace,
 )
+from beobot_drake.output_dir import file_completeness
 
 DEFAULT_WINDOW_S = 10.0  # a 10 s window keeps a 50 Hz row readable in a 16 in chart
 
@@ -180,6 +181,9 @@ def timing_main(argv: list[str] | None = None) -> int:
     except OSError as e:
         print(f"beobot timing: error: {e.filename}: {e.strerror}", file=sys.stderr)
         return 2
+    incomplete = file_completeness(args.trace)
+    if incomplete is not None:
+        print(f"beobot timing: warning: {incomplete}", file=sys.stderr)
     print(format_report(trace, schedule))
     print(f"\nTimeline charts for t = {t0:.4g} to {t1:.4g} s:")
     for path in charts:
