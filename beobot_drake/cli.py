@@ -15,6 +15,7 @@ import json
 import sys
 
 from beobot_drake.config import CROWDS, DRIVERS, Scenario, ScenarioError, load_scenario
+from beobot_drake.meshcat_server import DEFAULT_HOST
 from beobot_drake.termination import Terminated, signal_exit, stop_signals_unwind
 
 
@@ -75,7 +76,12 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--oracle", help="comma-separated oracle modes (road,location)")
     sim.add_argument("--out", default="out", help="output directory (default out/)")
     sim.add_argument("--json", action="store_true", help="print the summary as JSON last")
-    sim.add_argument("--meshcat", action="store_true", help="live Meshcat view on localhost")
+    sim.add_argument("--meshcat", action="store_true",
+                     help="live Meshcat view, on localhost unless --meshcat-host says otherwise")
+    sim.add_argument("--meshcat-host", default=DEFAULT_HOST, metavar="HOST",
+                     help="address the Meshcat server (--meshcat, --record) listens on "
+                          "(default localhost; 0.0.0.0 or * for every interface: anyone who "
+                          "can reach this machine can then watch and change the scene)")
     sim.add_argument("--record", metavar="HTML", help="write a static Meshcat HTML replay")
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
     sim.add_argument("--frames", metavar="T0:T1", type=_window,
@@ -152,7 +158,8 @@ def _command(argv: list[str]) -> int:
         from beobot_drake.simulate_job import SimulateOptions, simulate
 
         summary = simulate(scenario, SimulateOptions(
-            out=args.out, meshcat=args.meshcat, record=args.record,
+            out=args.out, meshcat=args.meshcat, meshcat_host=args.meshcat_host,
+            record=args.record,
             progress=not args.no_progress, frames=args.frames, exports=args.export,
             video=args.video, graphviz=args.graphviz))
     except (ScenarioError, ValueError) as err:

@@ -38,6 +38,7 @@ from beobot_drake.export_job import (
     needs_streams,
     write_exports,
 )
+from beobot_drake.meshcat_server import DEFAULT_HOST, start_meshcat
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.systems.compute_pool import ComputePool
@@ -54,6 +55,8 @@ TIMELINE_WINDOW_S = 3.0
 class SimulateOptions:
     out: str = "out"
     meshcat: bool = False
+    # The address the Meshcat server (--meshcat, --record) listens on.
+    meshcat_host: str = DEFAULT_HOST
     record: str | None = None
     progress: bool = True
     # (t0, t1): write dashboard and local-map frames of that window to out/frames/.
@@ -332,9 +335,7 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     world = load_world(scenario.world.campus)
     meshcat = None
     if options.meshcat or options.record:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
+        meshcat = start_meshcat(options.meshcat_host)
     artifacts = None
     if needs_artifacts(scenario):
         artifacts = ensure_artifacts(scenario, world, progress=options.progress)
