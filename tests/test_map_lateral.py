@@ -18,9 +18,10 @@ from beobot_drake.navigation.map_lateral_config import (
 from beobot_drake.sensors.lrf_model import LrfModel
 
 LRF = LrfConfig()
+NO_PEOPLE = np.zeros((0, 3))
 
 
-def _scan(world, xy, yaw, rng, extra_circles=np.zeros((0, 3)), mount_x=0.30) -> LaserScan:
+def _scan(world, xy, yaw, rng, extra_circles=NO_PEOPLE, mount_x=0.30) -> LaserScan:
     """A simulated LRF scan (the station's model) from the robot pose."""
     boxes, circles = world.campus.footprint_arrays()
     model = LrfModel(LRF)
