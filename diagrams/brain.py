@@ -38,7 +38,7 @@ from beobot_drake.world.topological_map import Route
 # Brain outputs besides motor_command, for logs, dashboards and tests.
 DIAGNOSTIC_PORTS = ("location", "road_estimate", "nav_goal", "local_map", "plan_mode",
                     "plan_debug", "particles", "road_lines", "segment_likelihood",
-                    "landmark_match", "odometry")
+                    "landmark_match", "odometry", "map_lateral")
 
 
 @dataclass

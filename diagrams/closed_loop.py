@@ -135,7 +135,7 @@ def MakeClosedLoop(scenario: Scenario, world: LoadedWorld, *,
 
 def _connect_log(b: DiagramBuilder, brain: Diagram, log: BrainLog) -> None:
     """Every BrainLog input the brain (or the manual run's localizer) exports."""
-    for name in ("location", "nav_goal", "plan_mode", "landmark_match"):
+    for name in ("location", "nav_goal", "plan_mode", "landmark_match", "map_lateral"):
         if brain.HasOutputPort(name):
             b.Connect(brain.GetOutputPort(name), log.GetInputPort(name))
 

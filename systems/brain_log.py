@@ -1,10 +1,10 @@
 """Side log of the brain's estimates and decisions, for evaluation only (§4).
 
 Samples at ``period`` (30 Hz: §4.1 samples the localization error at 30 Hz)
-the latest location estimate, the goal manager's mode and the planner's
-mode, and keeps each new landmark match with the time MCL could first use it
-(``matches``). It never feeds back into the run; the summary reads ``rows``
-and ``matches``.
+the latest location estimate, the goal manager's mode, the planner's
+mode and the map-lateral offset (NaN when not valid), and keeps each new
+landmark match with the time MCL could first use it (``matches``). It
+never feeds back into the run; the summary reads ``rows`` and ``matches``.
 """
 
 import math
@@ -17,7 +17,8 @@ from beobot_drake.systems.port_values import read_input
 
 
 class BrainLog(LeafSystem):
-    """Rows (t, location s or NaN, location valid, goal mode, turning, stop, plan mode).
+    """Rows (t, location s or NaN, location valid, goal mode, turning, stop, plan mode,
+    map-lateral offset or NaN).
 
     .. pydrake_system::
 
@@ -27,6 +28,7 @@ class BrainLog(LeafSystem):
         - nav_goal
         - plan_mode
         - landmark_match
+        - map_lateral
         output_ports: []
     """
 
@@ -37,7 +39,8 @@ class BrainLog(LeafSystem):
         self._goal = self.DeclareAbstractInputPort("nav_goal", Value[object](None))
         self._plan = self.DeclareAbstractInputPort("plan_mode", Value[object](None))
         self._match = self.DeclareAbstractInputPort("landmark_match", Value[object](None))
-        self.rows: list[tuple[float, float, bool, str, bool, bool, str]] = []
+        self._lateral = self.DeclareAbstractInputPort("map_lateral", Value[object](None))
+        self.rows: list[tuple[float, float, bool, str, bool, bool, str, float]] = []
         self.matches: list[tuple[float, LandmarkMatch]] = []
         self.DeclarePeriodicPublishEvent(period, 0.0, self._sample)
 
@@ -46,6 +49,7 @@ class BrainLog(LeafSystem):
         goal = read_input(self._goal, context)
         plan = read_input(self._plan, context)
         match = read_input(self._match, context)
+        lateral = read_input(self._lateral, context)
         if match is not None and (not self.matches or self._key(self.matches[-1][1])
                                   != self._key(match)):
             self.matches.append((context.get_time(), match))
@@ -56,7 +60,8 @@ class BrainLog(LeafSystem):
             "" if goal is None else goal.mode,
             bool(goal is not None and goal.turning),
             bool(goal is not None and goal.stop),
-            plan if isinstance(plan, str) else ""))
+            plan if isinstance(plan, str) else "",
+            float(lateral.lateral) if lateral is not None and lateral.valid else math.nan))
         return EventStatus.Succeeded()
 
     @staticmethod

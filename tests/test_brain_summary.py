@@ -64,3 +64,17 @@ def test_landmark_matches_csv_has_one_row_per_match_on_the_route(route, tmp_path
     assert [r["landmark_id"] for r in rows] == ["1", "2"]
     assert float(rows[1]["error_m"]) == pytest.approx(6.0, abs=1e-3)
     assert float(rows[0]["match_s_m"]) == pytest.approx(16.3, abs=1e-3)
+
+
+def test_map_lateral_error_against_the_true_offset(world, route) -> None:
+    # The robot drives 1.5 m left of the centre; the map-lateral log reads 1.7 m half the time
+    # and is not valid the other half.
+    t = np.arange(0.0, 20.0, 1.0 / 30.0)
+    xy, h = route.point_at(0.8 * t)
+    gt = np.c_[t, xy[:, 0] - 1.5 * np.sin(h), xy[:, 1] + 1.5 * np.cos(h)]
+    rows = [(ti, 0.8 * ti, True, "road", False, False, "path",
+             1.7 if i % 2 == 0 else float("nan")) for i, ti in enumerate(t)]
+    out = brain_summary(rows, gt, world.topo, route)
+    assert out["map_lateral_valid_fraction"] == pytest.approx(0.5, abs=0.01)
+    assert out["map_lateral_error_median_m"] == pytest.approx(0.2, abs=1e-6)
+    assert out["map_lateral_error_p95_m"] == pytest.approx(0.2, abs=1e-6)

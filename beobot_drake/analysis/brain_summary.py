@@ -8,6 +8,9 @@
 - ``loc_error_samples_m``: the 1 s window means behind ``loc_error_*`` (the
   report pools them over seeds, Figs. 18, 21, 22), with
   ``loc_error_samples_avoiding`` when the navigation brain drove;
+- ``map_lateral_*``: how often the map-lateral offset (beyond the paper,
+  ``navigation/map_lateral.py``) was valid, and, for evaluation only, its
+  error against the true offset from the route centre;
 - ``landmark_*``: the landmark matches MCL received (§3.1, Eqs. 2-4) and,
   for evaluation only, how far each put the robot from the truth at the
   time it arrived (``landmark_match_error``).
@@ -34,8 +37,8 @@ LANDMARK_OUTLIER_M = 3.0
 
 def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
                   route: Route, matches: list[tuple[float, LandmarkMatch]] = ()) -> dict:
-    """Figures from ``BrainLog.rows`` (t, s, valid, goal mode, turning, stop, plan mode)
-    and ``BrainLog.matches`` (arrival time, match)."""
+    """Figures from ``BrainLog.rows`` (t, s, valid, goal mode, turning, stop, plan mode,
+    map lateral) and ``BrainLog.matches`` (arrival time, match)."""
     if not rows:
         return {}
     t = np.array([r[0] for r in rows], float)
@@ -60,6 +63,8 @@ def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
         if any(plan_modes):  # Fig. 22: the windows during obstacle avoidance
             out["loc_error_samples_avoiding"] = avoiding_windows(
                 np.array(err.window_t0), np.array(err.window_t1), rows)
+    out |= _map_lateral(t, np.array([r[7] if len(r) > 7 else np.nan for r in rows], float),
+                        gt_log, route)
     lm_err = landmark_match_errors(route, matches, gt_log)
     if len(lm_err):
         out |= {"landmark_matches": len(lm_err),
@@ -67,3 +72,18 @@ def brain_summary(rows: list[tuple], gt_log: np.ndarray, topo: TopologicalMap,
                 "landmark_match_error_p95_m": float(np.percentile(lm_err, 95)),
                 "landmark_match_outliers": int(np.sum(lm_err > LANDMARK_OUTLIER_M))}
     return out
+
+
+def _map_lateral(t: np.ndarray, lateral: np.ndarray, gt_log: np.ndarray, route: Route) -> dict:
+    """Valid fraction and error (m) of the logged map-lateral offsets against the truth's
+    signed offset from the route centre at the same times (rows of ``gt_log``: t, x, y,
+    ...)."""
+    ok = np.isfinite(lateral)
+    if not ok.any() or len(gt_log) == 0:
+        return {}
+    idx = np.clip(np.searchsorted(gt_log[:, 0], t[ok]), 0, len(gt_log) - 1)
+    truth = np.asarray(route.project(gt_log[idx, 1:3])[1], float)
+    err = np.abs(lateral[ok] - truth)
+    return {"map_lateral_valid_fraction": round(float(ok.mean()), 4),
+            "map_lateral_error_median_m": float(np.median(err)),
+            "map_lateral_error_p95_m": float(np.percentile(err, 95))}
