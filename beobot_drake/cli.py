@@ -37,7 +37,9 @@ def _scenario_from(args: argparse.Namespace) -> Scenario:
             overlays.append(f"oracles=[{value}]")
         else:
             overlays.append(f"{key}={value}")
-    return load_scenario(args.scenario, overlays)
+    scenario = load_scenario(args.scenario, overlays)
+    scenario.faults += getattr(args, "fault", None) or []  # issue 14: beobot_drake/faults/
+    return scenario
 
 
 def _window(text: str) -> tuple[float, float]:
@@ -74,6 +76,11 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=float, help="stop after this many sim seconds")
     sim.add_argument("--seed", type=int)
     sim.add_argument("--oracle", help="comma-separated oracle modes (road,location)")
+    sim.add_argument("--fault", action="append", metavar="SPEC",
+                     help="inject a fault, KIND:MODE[=VALUE]@START[+DURATION] (repeatable), "
+                          "e.g. camera:black@120+30, lrf:lost@60, imu:bias=30@60, "
+                          "encoders:slip@30+20, landmark_matcher:overrun@60+20, "
+                          "kidnap:move=20@90 (README \"Faults\")")
     sim.add_argument("--out", default="out", help="output directory (default out/)")
     sim.add_argument("--json", action="store_true", help="print the summary as JSON last")
     sim.add_argument("--meshcat", action="store_true",

@@ -5,11 +5,20 @@ progress bar can show sim time, distance, real-time factor and ETA, stops at
 the finish, at ``duration`` or at the timeout, then writes the trace, the
 schedule, the plots and ``summary.json`` (last) through a staged output
 directory.
+
+Faults (``scenario.faults``, ``--fault``; issue 14): the sensor faults are the
+sim station's (``diagrams/station_safety.py``); a module overrun scales the
+named TimedModule's latency; a kidnap moves the robot between two chunks. A
+run whose watchdog has held the robot stopped for ``SAFE_STOP_HOLD_S`` with no
+fault due to end ends there, ``stop_reason`` naming the lost sensor and its
+fault (or why the station lacks it). The summary lists each fault: when it was
+noticed, the time in each watchdog state and the outcome.
 """
 
 import contextlib
 import csv
 import json
+import math
 import resource
 import time
 from dataclasses import dataclass
@@ -38,6 +47,15 @@ from beobot_drake.export_job import (
     needs_streams,
     write_exports,
 )
+from beobot_drake.faults.fault_report import (
+    SafetyRow,
+    fault_report,
+    state_durations,
+    stop_reason,
+)
+from beobot_drake.faults.fault_spec import FaultSpec, FaultSpecError, parse_faults
+from beobot_drake.faults.kidnap import kidnap_pose
+from beobot_drake.hardware.safety_messages import STATE_STALE
 from beobot_drake.meshcat_server import DEFAULT_HOST, start_meshcat
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
@@ -47,6 +65,8 @@ from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.world.loaded_world import load_world
 
 CHUNK_S = 0.5
+# A safety stop held this long (sim s), with no fault due to end, ends the run.
+SAFE_STOP_HOLD_S = 5.0
 STOPPED_MPS = 0.02
 TIMELINE_WINDOW_S = 3.0
 
@@ -154,11 +174,21 @@ def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
                           "[{elapsed}<{remaining}{postfix}]")
     start, cpu0, worker_cpu0 = time.perf_counter(), _cpu_s(), loop.station.worker_cpu_s()
     reason = "duration" if scenario.duration > 0 else "timeout"
-    t = 0.0
+    faults = loop.station.safety.faults if loop.station.safety is not None else ()
+    kidnaps = [f for f in faults if f.kind == "kidnap"]
+    t, stopped_since = 0.0, math.inf
     try:
         while t < stop - 1e-9:
-            t = min(t + CHUNK_S, stop)
+            t = min([t + CHUNK_S, stop, *(k.start for k in kidnaps if k.start > t + 1e-9)])
             sim.AdvanceTo(t)
+            for k in kidnaps:
+                if abs(k.start - t) <= 1e-9:
+                    _kidnap(loop, sim, k)
+            held = _safety_stop(loop, root, t)
+            stopped_since = min(stopped_since, t) if held else math.inf
+            if held and _ends_in_stop(faults, t, t - stopped_since, _speed(loop, root)):
+                reason = held
+                break
             s, finished = loop.progress(root)
             wall = time.perf_counter() - start
             bar.n = round(min(s, loop.route.length), 1)
@@ -171,6 +201,8 @@ def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
                 break
     finally:
         bar.close()
+    if reason in ("duration", "timeout"):
+        reason = _safety_stop(loop, root, t) or reason  # held stopped at the end
     # The computes still in flight at the stop: what they publish belongs in the trace.
     for system in leaf_systems(loop.diagram):
         if isinstance(system, TimedModule):
@@ -180,6 +212,54 @@ def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
     return {"sim_time_s": t, "wall_time_s": wall, "rtf": t / max(wall, 1e-9),
             "cpu_s": cpu, "main_cpu_s": main_cpu, "cpu_s_per_sim_s": cpu / max(t, 1e-9),
             "stop_reason": reason}
+
+
+def _kidnap(loop: ClosedLoop, sim: Simulator, fault: FaultSpec) -> None:
+    """Carry the robot ``fault.value`` m along the route, at rest (``faults/kidnap.py``)."""
+    plant = loop.station.handles.body.GetParentPlant()
+    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    gt = loop.station_system.GetOutputPort("ground_truth").Eval(
+        loop.station_system.GetMyContextFromRoot(sim.get_context()))
+    set_start_pose(plant, ctx, *kidnap_pose(loop.route, gt.x, gt.y, gt.yaw, fault.value))
+
+
+def _safety_stop(loop: ClosedLoop, root, t: float) -> str:
+    """``safe_stop: ...`` while the station's watchdog holds the robot stopped, else ""."""
+    safety = loop.station.safety
+    if safety is None:
+        return ""
+    status = loop.station_system.GetOutputPort("safety_status").Eval(
+        loop.station_system.GetMyContextFromRoot(root))
+    if status.state != STATE_STALE:
+        return ""
+    return stop_reason(SafetyRow(t, status.state, status.stale, (), status.last_error),
+                       safety.faults, safety.missing)
+
+
+def _ends_in_stop(faults: tuple[FaultSpec, ...], t: float, held_s: float,
+                  speed: float) -> bool:
+    """A safety stop ends the run: held ``SAFE_STOP_HOLD_S``, at rest, no sensor fault due
+    to end later (that one may give the sensor back)."""
+    pending = any(f.port and math.isfinite(f.end) and f.end > t for f in faults)
+    return held_s >= SAFE_STOP_HOLD_S and abs(speed) < STOPPED_MPS and not pending
+
+
+def check_faults(scenario: Scenario) -> tuple[FaultSpec, ...]:
+    """The scenario's faults, parsed; an overrun must name a module this run has."""
+    faults = parse_faults(scenario.faults)
+    modules = [m.name for m in scenario_specs(scenario)]
+    for f in faults:
+        if f.mode == "overrun" and f.kind not in modules:
+            raise FaultSpecError(f"--fault {f.spec!r}: no module {f.kind!r} in this run; "
+                                 f"modules: {', '.join(modules)}")
+    return faults
+
+
+def _apply_overruns(loop: ClosedLoop, faults: tuple[FaultSpec, ...]) -> None:
+    for system in leaf_systems(loop.diagram):
+        if isinstance(system, TimedModule):
+            system.set_overruns(tuple((f.start, f.end, f.value) for f in faults
+                                      if f.mode == "overrun" and f.kind == system.get_name()))
 
 
 def _write_schedule(loop: ClosedLoop, path: Path) -> None:
@@ -204,7 +284,24 @@ def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
                               loop.route, loop.brain_log.matches)
     rows = loop.brain_log.rows if loop.brain_log is not None else []
     extras = evaluation_extras(log, loop.route, _crowd_log(loop), rows)
-    return _base_summary(loop, scenario, facts, m, clog) | brain | extras
+    return _base_summary(loop, scenario, facts, m, clog) | brain | extras | _safety_summary(
+        loop, log, rows, facts["sim_time_s"])
+
+
+def _safety_summary(loop: ClosedLoop, gt: np.ndarray, brain_rows: list[tuple],
+                    t_end: float) -> dict:
+    """Per fault: noticed when and how, watchdog states, outcome; the run's watchdog states
+    and the data each channel's gate dropped as implausible (issue 14)."""
+    safety = loop.station.safety
+    if safety is None or safety.log is None:
+        return {}
+    rows = safety.log.rows
+    last = rows[-1] if rows else None
+    return {"faults": fault_report(safety.faults, rows, gt, brain_rows, t_end),
+            "safety": {"watchdog_states_s": state_durations(rows, 0.0, t_end),
+                       "rejected": {c: n for c, n in (last.rejected if last else ()) if n},
+                       "missing_sensors": list(safety.missing),
+                       "last_error": last.last_error if last else ""}}
 
 
 def _crowd_log(loop: ClosedLoop):
@@ -313,6 +410,16 @@ def format_summary(s: dict) -> str:
                                   f"{s['landmark_match_error_median_m']:.2f} m, p95 "
                                   f"{s['landmark_match_error_p95_m']:.2f} m, "
                                   f"{s['landmark_match_outliers']} over 3 m"))
+    if s.get("safety"):
+        sf = s["safety"]
+        rows.append(("safety", ", ".join(f"{k} {v:.1f} s" for k, v in
+                                         sf["watchdog_states_s"].items()) + (
+            "; dropped " + ", ".join(f"{n} {c}" for c, n in sf["rejected"].items())
+            if sf["rejected"] else "")))
+    for f in s.get("faults", []):
+        seen = (f"noticed at {f['noticed_s']:.2f} s by {f['noticed_by']}"
+                if f.get("noticed_s") is not None else "not noticed")
+        rows.append(("fault", f"{f['spec']}: {seen}; {f['outcome']}"))
     if "avoidance_time_s" in s:
         rows.append(("avoiding", f"{s['avoidance_time_s']:.1f} s"))
         rows.append(("guidance", ", ".join(f"{k} {100 * v:.0f}%"
@@ -331,6 +438,7 @@ def write_graphviz(diagram: Diagram, path: Path) -> None:
 def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     """Run ``scenario`` and write its outputs under ``options.out``; return the summary."""
     setup_start = time.perf_counter()
+    faults = check_faults(scenario)  # a bad --fault fails before anything is built
     stage = StagedOutput(options.out)  # a bad --out fails now, not after the run
     world = load_world(scenario.world.campus)
     meshcat = None
@@ -345,6 +453,7 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
             frames=dashboard_window(scenario, options.frames, options.video),
             frames_dir=frames_dir(stage.path, options.frames),
             record_streams=needs_streams(options.exports))
+        _apply_overruns(loop, faults)
         if options.graphviz:
             write_graphviz(loop.diagram, Path(options.graphviz))
         setup = time.perf_counter() - setup_start

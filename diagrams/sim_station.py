@@ -22,6 +22,11 @@ source feeds all three too.
     - robot_state
     - crowd
     - collision_counts
+    - safety_status
+
+Every sensor port passes the safety layer of ``diagrams/station_safety.py``
+(the scenario's faults, then the plausibility gate), and ``motor_command``
+the ``SafetyWatchdog`` before the drive (issue 14).
 """
 
 from dataclasses import dataclass
@@ -42,6 +47,7 @@ from beobot_drake.config import Scenario
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
 from beobot_drake.diagrams.render_process import RenderProcess
 from beobot_drake.diagrams.robot import AddBeobot, BeobotHandles, camera_mount
+from beobot_drake.diagrams.station_safety import StationSafety
 from beobot_drake.systems.camera import AddCamera, CameraSampler
 from beobot_drake.systems.collision_monitor import CollisionMonitor
 from beobot_drake.systems.crowd import CrowdSource
@@ -69,6 +75,8 @@ class SimStation:
     lighting: str
     # Worker processes of the station (the camera render); ``close`` ends them.
     workers: tuple[RenderProcess, ...] = ()
+    # The faults, the watchdog's status log and the missing required sensors.
+    safety: StationSafety | None = None
 
     def close(self) -> None:
         for worker in self.workers:
@@ -108,6 +116,8 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     # frame; OpenCV's worker threads only compete with it on the brain's small images.
     cv2.setNumThreads(1)
     b = DiagramBuilder()
+    # Faults, sensor gates and the watchdog (issue 14): diagrams/station_safety.py.
+    safety = StationSafety(b, scenario)
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation=""), b)
     handles = AddBeobot(plant, scene_graph, st.drive)
@@ -142,14 +152,14 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
                                             renderer=workers[0], crowd_state_size=size))
         b.Connect(state, sampler.GetInputPort("robot_state"))
         b.Connect(crowd.GetOutputPort("crowd_state"), sampler.GetInputPort("crowd_state"))
-        b.ExportOutput(sampler.GetOutputPort("camera_image"), "camera_image")
+        safety.export(sampler.GetOutputPort("camera_image"), "camera_image")
     elif st.camera.enabled:
         camera_frame = plant.GetBodyFrameIdOrThrow(handles.body.index())
         rgbd = AddCamera(b, scene_graph, camera_frame, camera_mount(handles), st.camera,
                          RENDERER)
         sampler = b.AddSystem(CameraSampler(config=st.camera, trace=trace, seed=seed))
         b.Connect(rgbd.color_image_output_port(), sampler.GetInputPort("color_image"))
-        b.ExportOutput(sampler.GetOutputPort("camera_image"), "camera_image")
+        safety.export(sampler.GetOutputPort("camera_image"), "camera_image")
 
     # The LRF at 0.60 m (§4) and the low laser at 0.25 m (issue 17), each on its frame.
     for scanner, lrf_cfg, frame in ((LaserScanner, st.lrf, handles.lrf_frame),
@@ -162,17 +172,17 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
                                   trace=trace, seed=seed))
         b.Connect(state, lrf.GetInputPort("robot_state"))
         b.Connect(crowd.GetOutputPort("crowd"), lrf.GetInputPort("crowd"))
-        b.ExportOutput(lrf.GetOutputPort(scanner.OUTPUT), scanner.OUTPUT)
+        safety.export(lrf.GetOutputPort(scanner.OUTPUT), scanner.OUTPUT)
 
     imu = b.AddSystem(ImuSensor(config=st.imu, trace=trace, seed=seed))
     b.Connect(state, imu.GetInputPort("robot_state"))
-    b.ExportOutput(imu.GetOutputPort("imu"), "imu")
+    safety.export(imu.GetOutputPort("imu"), "imu")
 
     enc = b.AddSystem(WheelEncoders(config=st.encoders, seed=seed))
     b.Connect(drive.GetOutputPort("wheel_angles"), enc.GetInputPort("wheel_angles"))
-    b.ExportOutput(enc.GetOutputPort("wheel_encoders"), "wheel_encoders")
+    safety.export(enc.GetOutputPort("wheel_encoders"), "wheel_encoders")
 
-    b.ExportInput(drive.GetInputPort("motor_command"), "motor_command")
+    safety.connect_command(drive.GetInputPort("motor_command"))
 
     gt = b.AddSystem(GroundTruthSource())
     b.Connect(state, gt.GetInputPort("robot_state"))
@@ -190,4 +200,4 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
 
     diagram = b.Build()
     diagram.set_name("sim_station")
-    return SimStation(diagram, handles, log, gt_log, lighting, tuple(workers))
+    return SimStation(diagram, handles, log, gt_log, lighting, tuple(workers), safety)

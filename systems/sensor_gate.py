@@ -30,10 +30,10 @@ from beobot_drake.hardware.inbox import Received, admit
 from beobot_drake.hardware.plausibility import (
     EncoderBounds,
     ImageBounds,
-    Implausible,
     ImuBounds,
     ScanBounds,
     SensorBounds,
+    plausible,
 )
 
 
@@ -99,13 +99,7 @@ class SensorGate(LeafSystem):
     def _calc(self, context, output) -> None:
         raw = self._raw.Eval(context)
         held = context.get_abstract_state(self._seen).get_value()[0].message
-        msg = held
-        if raw is not None:
-            try:
-                self._bounds.check(raw, held)
-                msg = raw
-            except Implausible:
-                pass
+        msg = raw if raw is not None and plausible(self._bounds, raw, held) else held
         if msg is not None and context.get_time() - msg.stamp > self._max_age:
             msg = None
         output.set_value(msg)

@@ -197,6 +197,8 @@ class TimedModule(LeafSystem):
         self._seed = (int(seed), zlib.crc32(name.encode()))
         self._inputs: list[tuple[str, InputPort]] = []
         self._pool: ComputePool | None = None
+        # Overrun faults (issue 14): (start, end, latency factor) windows of trigger times.
+        self._overruns: tuple[tuple[float, float, float], ...] = ()
 
         initial = Stamped(model_value, math.nan) if stamped_output else model_value
         self._out = self.DeclareAbstractState(Value[object](initial))
@@ -274,6 +276,11 @@ class TimedModule(LeafSystem):
         ``rng`` is the trigger's generator (None unless ``USES_RNG``).
         """
         raise NotImplementedError(f"{type(self).__name__} must implement the abstract compute()")
+
+    def set_overruns(self, windows: tuple[tuple[float, float, float], ...]) -> None:
+        """Multiply the latency of triggers at ``start <= t < end`` by ``factor``, per
+        (start, end, factor) window: a module overrun fault (issue 14)."""
+        self._overruns = tuple(windows)
 
     def attach_pool(self, pool: ComputePool | None) -> None:
         """Run this module's computes on ``pool`` if its latency allows (None: inline)."""
@@ -420,6 +427,8 @@ class TimedModule(LeafSystem):
                     self._trace.trigger(row)
                 return EventStatus.Succeeded()
 
+        for start, end, factor in self._overruns:
+            latency *= factor if start <= t < end else 1.0
         release_t = t + latency
         if not self._fixed:
             tick = self.timing.release_tick

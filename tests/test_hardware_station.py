@@ -34,7 +34,7 @@ from beobot_drake.messages import EncoderReading, ImuReading, LaserScan, MotorCo
 from beobot_drake.station_ports import STATION_PORTS
 
 NO_CAMERA = ["station.camera.enabled=false"]
-SIM_ONLY = {"ground_truth", "robot_state", "crowd", "collision_counts"}
+SIM_ONLY = {"ground_truth", "robot_state", "crowd", "collision_counts", "safety_status"}
 ORIGIN = 1_700_000_000_000_000
 
 

@@ -139,3 +139,12 @@ class ImageBounds:
 
 
 SensorBounds = ScanBounds | ImuBounds | EncoderBounds | ImageBounds
+
+
+def plausible(bounds: SensorBounds, message: object, previous: object = None) -> bool:
+    """``bounds.check(message, previous)`` passes."""
+    try:
+        bounds.check(message, previous)
+    except Implausible:
+        return False
+    return True
