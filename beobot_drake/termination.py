@@ -38,4 +38,4 @@ def signal_exit(err: BaseException) -> tuple[str, int]:
     """(one-line message, exit code) for a ``Terminated`` or ``KeyboardInterrupt``."""
     signum = signal.SIGTERM if isinstance(err, Terminated) else signal.SIGINT
     name = signal.Signals(signum).name
-    return f"stopped by {name}; partial output removed", 128 + signum
+    return f"stopped by {name}", 128 + signum

@@ -102,7 +102,7 @@ def test_a_stop_signal_removes_the_partial_output_and_prints_one_line(tmp_path, 
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code
     name = signal.Signals(signum).name
-    assert err.strip() == f"beobot: stopped by {name}; partial output removed"
+    assert err.strip() == f"beobot: stopped by {name}"
     assert list(tmp_path.iterdir()) == []
 
 
