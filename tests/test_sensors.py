@@ -377,3 +377,18 @@ def test_camera_sampler_renders_the_box():
     centre, corner = img.rgb[120, 160].astype(int), img.rgb[5, 5].astype(int)
     assert centre[0] > centre[1] + 50 and centre[0] > centre[2] + 50   # the red box
     assert np.abs(centre - corner).sum() > 100                         # not background
+
+
+def test_cast_rays_from_many_matches_one_origin_at_a_time() -> None:
+    from beobot_drake.sensors.raycast import cast_rays_from_many
+    rng = np.random.default_rng(0)
+    boxes = np.c_[rng.uniform(-20, 20, (15, 2)), rng.uniform(-3, 3, 15),
+                  rng.uniform(0.5, 5, (15, 2))]
+    origins = np.vstack([rng.uniform(-3, 3, (40, 2)), boxes[0, :2]])  # the last one inside
+    angles = np.linspace(-2.3, 2.3, 135)[None, :] + rng.uniform(-3, 3, (41, 1))
+    many = cast_rays_from_many(origins, angles, boxes, 20.0)
+    one = np.stack([cast_rays(o, a, boxes, np.zeros((0, 3)), 20.0)
+                    for o, a in zip(origins, angles, strict=True)])
+    assert np.array_equal(np.isfinite(many), np.isfinite(one))
+    assert np.allclose(many[np.isfinite(one)], one[np.isfinite(one)], atol=1e-9)
+    assert np.all(many[-1] == 0.0)

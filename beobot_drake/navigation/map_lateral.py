@@ -30,7 +30,7 @@ import numpy as np
 
 from beobot_drake.messages import Immutable, LaserScan
 from beobot_drake.navigation.map_lateral_config import MapLateralConfig
-from beobot_drake.sensors.raycast import cast_rays
+from beobot_drake.sensors.raycast import cast_rays_from_many
 
 
 @dataclass(frozen=True)
@@ -86,26 +86,31 @@ class MapLateralMatcher:
             return MapLateral(scan.stamp, math.nan, 0.0, 0, 0.0, False)
         normal = np.array([-math.sin(direction), math.cos(direction)])
 
-        def score(d: float, dh: float) -> tuple[float, int]:
+        def scores(d: np.ndarray, dh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """(score, explained beams) of each hypothesis (offset d[i], heading dh[i])."""
             h = heading + dh
-            origin = np.asarray(centre) + d * normal + self.mount_x * np.array(
-                [math.cos(h), math.sin(h)])
-            pred = cast_rays(origin, h + angles, near, np.zeros((0, 3)), cfg.max_range_m)
-            seen = np.isfinite(pred)
-            err = ranges[seen] - pred[seen]
-            explained = int(np.count_nonzero(np.abs(err) <= cfg.tolerance_m))
-            through = int(np.count_nonzero(err > cfg.tolerance_m))
+            origins = (np.asarray(centre)[None, :] + d[:, None] * normal[None, :]
+                       + self.mount_x * np.stack([np.cos(h), np.sin(h)], axis=1))
+            pred = cast_rays_from_many(origins, h[:, None] + angles[None, :], near,
+                                       cfg.max_range_m)
+            err = np.where(np.isfinite(pred), ranges[None, :] - pred, np.nan)
+            with np.errstate(invalid="ignore"):
+                explained = np.count_nonzero(np.abs(err) <= cfg.tolerance_m, axis=1)
+                through = np.count_nonzero(err > cfg.tolerance_m, axis=1)
             return explained - cfg.contradiction_weight * through, explained
 
         w = cfg.search_half_width_m
         coarse = np.arange(-w, w + 1e-9, cfg.coarse_step_m)
-        coarse_scores = np.array([score(float(d), 0.0)[0] for d in coarse])
+        coarse_scores, _ = scores(coarse, np.zeros_like(coarse))
         best_coarse = float(coarse[int(np.argmax(coarse_scores))])
         fine = np.arange(best_coarse - cfg.coarse_step_m, best_coarse + cfg.coarse_step_m + 1e-9,
                          cfg.fine_step_m)
-        trials = [(score(float(d), dh), float(d), dh)
-                  for d in fine for dh in cfg.heading_offsets()]
-        (best, support), d_best, dh_best = max(trials, key=lambda x: x[0][0])
+        d_grid, dh_grid = (g.ravel() for g in np.meshgrid(fine, cfg.heading_offsets(),
+                                                           indexing="ij"))
+        fine_scores, fine_support = scores(d_grid, dh_grid)
+        k = int(np.argmax(fine_scores))
+        best, support = float(fine_scores[k]), int(fine_support[k])
+        d_best, dh_best = float(d_grid[k]), float(dh_grid[k])
         far = np.abs(coarse - d_best) >= cfg.unique_m
         rival = float(coarse_scores[far].max()) if np.any(far) else -math.inf
         margin = best - rival

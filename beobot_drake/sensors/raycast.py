@@ -58,19 +58,50 @@ def _box_hits(origin: np.ndarray, dx: np.ndarray, dy: np.ndarray, boxes: np.ndar
     ox = (c * rel[:, 0] + s * rel[:, 1])[mi]                      # origin in the box frame
     oy = (c * rel[:, 1] - s * rel[:, 0])[mi]
     c, s, bdx, bdy = c[mi], s[mi], dx[ni], dy[ni]
-    lx = c * bdx + s * bdy                                        # beam in the box frame
-    ly = c * bdy - s * bdx
-    lx[np.abs(lx) < _TINY] = _TINY
-    ly[np.abs(ly) < _TINY] = _TINY
+    t_near, hit = _slab(ox, oy, c * bdx + s * bdy, c * bdy - s * bdx,  # beam in the box frame
+                        boxes[mi, 3], boxes[mi, 4])
+    np.minimum.at(out, ni[hit], np.maximum(t_near[hit], 0.0))
+
+
+def _slab(ox: np.ndarray, oy: np.ndarray, lx: np.ndarray, ly: np.ndarray, hx: np.ndarray,
+          hy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Entry distance and hit flag of rays from (ox, oy) along (lx, ly), in a box's frame,
+    against the box of half sizes (hx, hy) (all arrays broadcast together)."""
+    lx = np.where(np.abs(lx) < _TINY, _TINY, lx)
+    ly = np.where(np.abs(ly) < _TINY, _TINY, ly)
     ix = 1.0 / lx
     iy = 1.0 / ly
     # Slab interval per axis: t in [-o/l - h/|l|, -o/l + h/|l|].
-    ax, bx = ox * ix, boxes[mi, 3] * np.abs(ix)
-    ay, by = oy * iy, boxes[mi, 4] * np.abs(iy)
+    ax, bx = ox * ix, hx * np.abs(ix)
+    ay, by = oy * iy, hy * np.abs(iy)
     t_near = np.maximum(-ax - bx, -ay - by)
     t_far = np.minimum(bx - ax, by - ay)
-    hit = (t_near <= t_far) & (t_far >= 0.0)
-    np.minimum.at(out, ni[hit], np.maximum(t_near[hit], 0.0))
+    return t_near, (t_near <= t_far) & (t_far >= 0.0)
+
+
+def cast_rays_from_many(origins: np.ndarray, angles: np.ndarray, boxes: np.ndarray,
+                        max_range: float) -> np.ndarray:
+    """Nearest box hit of each beam of each origin: ranges (H, N), ``np.inf`` for none.
+
+    ``origins`` (H, 2), ``angles`` (H, N) absolute beam directions, ``boxes``
+    (M, 5) as in ``cast_rays``. Every (origin, beam, box) triple is tested,
+    with no cone pruning: for many hypotheses against a few boxes (the map
+    lateral's search, ``navigation/map_lateral.py``) one broadcast beats H
+    calls of ``cast_rays``.
+    """
+    o = np.asarray(origins, dtype=float).reshape(-1, 1, 1, 2)
+    a = np.asarray(angles, dtype=float)[:, :, None]
+    boxes = _as_rows(boxes, 5, "boxes")
+    if len(boxes) == 0:
+        return np.full(a.shape[:2], np.inf)
+    c, s = np.cos(boxes[:, 2]), np.sin(boxes[:, 2])
+    rx, ry = o[..., 0] - boxes[:, 0], o[..., 1] - boxes[:, 1]
+    dx, dy = np.cos(a), np.sin(a)
+    t_near, hit = _slab(c * rx + s * ry, c * ry - s * rx, c * dx + s * dy, c * dy - s * dx,
+                        boxes[:, 3], boxes[:, 4])
+    t = np.where(hit, np.maximum(t_near, 0.0), np.inf).min(axis=2)
+    t[t > max_range] = np.inf
+    return t
 
 
 def _circle_hits(origin: np.ndarray, dx: np.ndarray, dy: np.ndarray, circles: np.ndarray,
