@@ -26,7 +26,7 @@ from beobot_drake.config import CameraConfig, EncoderConfig, ImuConfig, LrfConfi
 from beobot_drake.sensors.encoder_model import EncoderModel, angle_to_ticks, ticks_to_distance
 from beobot_drake.sensors.imu_model import GRAVITY, ImuModel, body_accel, wrap_angle
 from beobot_drake.sensors.lrf_model import LrfModel
-from beobot_drake.sensors.raycast import cast_rays
+from beobot_drake.sensors.raycast import cast_rays, cast_rays_from_many
 from beobot_drake.systems.camera import AddCamera, CameraSampler
 from beobot_drake.systems.encoders import WheelEncoders
 from beobot_drake.systems.imu import ImuSensor
@@ -380,7 +380,6 @@ def test_camera_sampler_renders_the_box():
 
 
 def test_cast_rays_from_many_matches_one_origin_at_a_time() -> None:
-    from beobot_drake.sensors.raycast import cast_rays_from_many
     rng = np.random.default_rng(0)
     boxes = np.c_[rng.uniform(-20, 20, (15, 2)), rng.uniform(-3, 3, 15),
                   rng.uniform(0.5, 5, (15, 2))]
