@@ -51,6 +51,7 @@ from beobot_drake.hardware.converters import (
 from beobot_drake.hardware.hardware_config import HardwareConfig, validate_hardware
 from beobot_drake.hardware.image_codec import check_image_array
 from beobot_drake.hardware.inbox import ChannelInbox, Check, Decoder
+from beobot_drake.hardware.safety import missing_after
 from beobot_drake.hardware.station_clock import StationClock, periodic_seq
 from beobot_drake.hardware.status_codec import encode_status
 from beobot_drake.messages import EncoderReading
@@ -129,7 +130,9 @@ def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None
             received = subscribe(port, channel, partial(check_image_array, width=cam.width,
                                                         height=cam.height,
                                                         min_contrast=cam.min_contrast))
-            out = _add_image_chain(b, received, channel, cam.width, cam.height)
+            # A stale camera reads as missing: the brain falls back (issue 14, §3.2.3).
+            out = _add_image_chain(b, received, channel, cam.width, cam.height,
+                                   missing_after(port, periods[port], config.watchdog))
         else:
             # Issue 14: data outside the sensor's declared bounds is dropped and counted.
             received = subscribe(port, channel, _DECODERS[port],
@@ -158,10 +161,10 @@ def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None
 
 
 def _add_image_chain(b: DiagramBuilder, received: OutputPort, channel: str, width: int,
-                     height: int) -> OutputPort:
+                     height: int, max_age: float) -> OutputPort:
     raw = b.AddSystem(ImageArrayFromBytes(channel))
     drake_conv = b.AddNamedSystem("camera_lcm_image_array_to_images", LcmImageArrayToImages())
-    msg = b.AddSystem(ColorImageToMessage(channel, width, height))
+    msg = b.AddSystem(ColorImageToMessage(channel, width, height, max_age))
     b.Connect(received, raw.get_input_port())
     b.Connect(raw.get_output_port(), drake_conv.image_array_t_input_port())
     b.Connect(drake_conv.color_image_output_port(), msg.GetInputPort("color_image"))

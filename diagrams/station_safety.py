@@ -15,13 +15,12 @@ on the robot. ``MakeSimStation`` calls ``export`` for each sensor and
 
 from __future__ import annotations
 
-import math
-
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.hardware_station import sensor_periods
 from beobot_drake.faults.fault_spec import FaultSpec, parse_faults
+from beobot_drake.hardware.safety import missing_after
 from beobot_drake.messages import EncoderReading
 from beobot_drake.systems.safety_log import SafetyLog
 from beobot_drake.systems.sensor_faults import SensorFaults
@@ -54,11 +53,9 @@ class StationSafety:
             injector = b.AddSystem(SensorFaults(port=port, faults=faults, model_value=model))
             b.Connect(source, injector.GetInputPort("sensor"))
             source = injector.GetOutputPort(port)
-        # A sensor the brain can drive without reads as missing once stale (§3.2.3).
-        max_age = (min(wd.stale_factor * self._periods[port], wd.max_stale)
-                   if port in wd.degraded_sensors else math.inf)
         gate = b.AddSystem(SensorGate(port=port, bounds=sensor_bounds(port, self._scenario.station),
-                                      period=wd.period, model_value=model, max_age=max_age))
+                                      period=wd.period, model_value=model,
+                                      max_age=missing_after(port, self._periods[port], wd)))
         b.Connect(source, gate.GetInputPort("raw"))
         b.ExportOutput(gate.GetOutputPort(port), port)
         self._received[port] = gate.GetOutputPort("received")

@@ -24,6 +24,7 @@ from beobot_drake.hardware.hardware_config import CommandLimits, WatchdogConfig
 from beobot_drake.hardware.inbox import Received
 from beobot_drake.hardware.safety import (
     ages,
+    max_age,
     no_arrivals,
     observe,
     safe_command,
@@ -60,7 +61,7 @@ class SafetyWatchdog(LeafSystem):
         self._limits = limits
         self._required = tuple(config.required_sensors)
         self._degraded_speed = config.degraded_max_speed
-        self._max_age = {s: min(config.stale_factor * periods[s], config.max_stale)
+        self._max_age = {s: max_age(periods[s], config)
                          for s in (*config.required_sensors, *config.degraded_sensors)
                          if s in periods}
         self._missing = tuple(s for s in config.stop_if_absent if s not in periods)

@@ -73,16 +73,17 @@ _ENCODE = {"LASER_SCAN": encode_laser_scan, "IMU": encode_imu,
 
 
 class _Loop:
-    """The hardware loop with a 0.5 m/s brain; ``run`` feeds it the streams."""
+    """The hardware loop with a brain asking for ``v``; ``run`` feeds it the streams."""
 
-    def __init__(self) -> None:
+    def __init__(self, overlays: list[str] = OVERLAYS, v: float = 0.5) -> None:
         self.bus = DrakeLcm("memq://")
         self.clock = StationClock(ORIGIN)
-        scenario = load_scenario(None, OVERLAYS)
+        scenario = load_scenario(None, overlays)
+        self.camera = ImageArrayEncoder(320, 240) if scenario.station.camera.enabled else None
         self.config = scenario.hardware
 
         def brain(builder, scenario, world, trace):
-            cmd = AbstractValue.Make(MotorCommand(0.0, 0.5, 0.0))
+            cmd = AbstractValue.Make(MotorCommand(0.0, v, 0.0))
             return {}, builder.AddSystem(ConstantValueSource(cmd)).get_output_port()
 
         self.loop = MakeHardwareLoop(scenario, None, brain, lcm=self.bus, clock=self.clock)
@@ -96,11 +97,15 @@ class _Loop:
         self.sim = Simulator(self.loop.diagram)
         self.sim.Initialize()
 
-    def run(self, t_end: float, bad_channel: str = "", bad=None) -> None:
+    def run(self, t_end: float, bad_channel: str = "", bad=None,
+            frames_until: float = math.inf) -> None:
         t = self.sim.get_context().get_time()
         while t < t_end - 1e-9:
             k = round(t / STEP)
             utime = self.clock.to_utime(t)
+            if self.camera is not None and k % 3 == 0 and t < frames_until:
+                rgb = np.random.default_rng(k).integers(0, 255, (240, 320, 3), np.uint8)
+                self.bus.Publish("CAMERA", self.camera.encode(rgb, utime=utime, seq=k))
             for channel in _ENCODE:
                 msg = _good(channel, k)
                 if msg is None:
@@ -133,6 +138,22 @@ def test_implausible_data_is_dropped_counted_and_stops_the_robot(case):
     assert health[channel].rejected > 0 and why in status.last_error
     rig.run(BAD_FROM + 1.5)  # good data again: the robot may go on
     assert rig.status[-1].state == STATE_OK and rig.commands[-1].v == 0.5
+
+
+def test_a_lost_camera_reads_as_missing_and_caps_the_speed():
+    rig = _Loop(["station.low_lrf.enabled=false"], v=0.8)
+    rig.run(BAD_FROM)
+    assert rig.commands[-1].v == 0.8 and rig.status[-1].state == STATE_OK
+    rig.run(BAD_FROM + 0.5, frames_until=BAD_FROM)
+    st = rig.loop.station_system
+    ctx = st.GetMyContextFromRoot(rig.sim.get_context())
+    assert st.GetOutputPort("camera_image").Eval(ctx) is None  # the brain falls back
+    status = rig.status[-1]
+    assert status.state == STATE_DEGRADED and status.stale == ("camera_image",)
+    cap = rig.config.watchdog.degraded_max_speed
+    assert rig.commands[-1].v == cap == 0.5 and (status.command_v, status.output_v) == (0.8, cap)
+    rig.run(BAD_FROM + 1.0)  # frames again
+    assert rig.commands[-1].v == 0.8 and rig.status[-1].state == STATE_OK
 
 
 def _zlib_bomb(size: int) -> bytes:

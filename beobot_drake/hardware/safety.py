@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from beobot_drake.hardware.hardware_config import CommandLimits
+from beobot_drake.hardware.hardware_config import CommandLimits, WatchdogConfig
 from beobot_drake.hardware.safety_messages import (
     STATE_DEGRADED,
     STATE_ESTOP,
@@ -55,6 +55,17 @@ def stale_sensors(arrivals: Arrivals, t: float, max_age: Mapping[str, float]) ->
     """Required sensors (the keys of ``max_age``) older than their limit at ``t``."""
     age = ages(arrivals, t)
     return tuple(s for s in max_age if age[s] > max_age[s])
+
+
+def max_age(period: float, config: WatchdogConfig) -> float:
+    """How old a sensor's newest accepted message may be before it is stale (s)."""
+    return min(config.stale_factor * period, config.max_stale)
+
+
+def missing_after(sensor: str, period: float, config: WatchdogConfig) -> float:
+    """A degradable sensor's port reads as missing (None) once its message is older than
+    this, so the brain's fallbacks take over (§3.2.3); inf for every other sensor."""
+    return max_age(period, config) if sensor in config.degraded_sensors else math.inf
 
 
 def clamp(v: float, omega: float, limits: CommandLimits) -> tuple[float, float]:
