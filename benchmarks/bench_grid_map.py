@@ -16,13 +16,14 @@ import time
 
 import numpy as np
 
-from beobot_drake.config import LrfConfig, StationConfig
+from beobot_drake.config import StationConfig
 from beobot_drake.messages import LaserScan
 from beobot_drake.navigation.blur import blur_map
 from beobot_drake.navigation.grid_config import GridMapConfig
 from beobot_drake.navigation.grid_map import GridMapper
 from beobot_drake.navigation.scan_validation import validate_scan
 from beobot_drake.sensors.lrf_model import LrfModel
+from beobot_drake.sensors.sensor_config import LrfConfig
 
 SPEED = 0.85
 PERIOD = 0.05

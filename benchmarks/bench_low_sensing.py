@@ -40,8 +40,9 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import CameraConfig, StationConfig, load_scenario
+from beobot_drake.config import StationConfig, load_scenario
 from beobot_drake.sensors.lrf_model import LrfModel
+from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.systems.camera import AddCamera, camera_info
 from beobot_drake.world.loaded_world import load_world
 

@@ -26,8 +26,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import CameraConfig, LrfConfig
 from beobot_drake.sensors.lrf_model import LrfModel
+from beobot_drake.sensors.sensor_config import CameraConfig, LrfConfig
 from beobot_drake.systems.camera import AddCamera
 
 

@@ -32,10 +32,18 @@ from beobot_drake.oracles import ORACLES
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
 from beobot_drake.perception.landmark_config import LandmarkConfig
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
+from beobot_drake.sensors.sensor_config import (
+    CameraConfig,
+    EncoderConfig,
+    ImuConfig,
+    LrfConfig,
+    validate_camera_config,
+    validate_lrf_config,
+)
 from beobot_drake.strict_yaml import safe_load_unique
 
-# Latency, Timing and periodic are re-exported: modules configure timing from here.
-from beobot_drake.timing_config import BUSY_POLICIES, LATENCY_KINDS, Timing, periodic
+# Latency and Timing are re-exported: modules configure timing from here.
+from beobot_drake.timing_config import BUSY_POLICIES, LATENCY_KINDS, Timing
 from beobot_drake.timing_config import Latency as Latency
 from beobot_drake.training_config import TrainingConfig
 
@@ -47,77 +55,6 @@ LIGHTINGS = ("", "sunny", "cloudy", "late_afternoon", "training")
 
 class ScenarioError(ValueError):
     """A scenario file or overlay has a wrong key, type or value."""
-
-
-@dataclass
-class CameraConfig:
-    """Front camera, 320x240, 60 deg lens, 30 Hz (§3.2.1, §4).
-
-    ``timing.latency`` is the camera's own delay from exposure to delivery. A
-    real USB/FireWire camera of the Beobot class has about one frame (e.g.
-    ``latency.mean=0.03``), and with a latency the frame renders in a worker
-    process while the simulator advances (``sim.executor: parallel``). The
-    default stays the ideal camera (0, rendered at the trigger): the brain was
-    tuned with it, and with 30 ms it drove off the road on ATHL in both seeds
-    tried (README "Parallel execution").
-    """
-
-    enabled: bool = True
-    width: int = 320
-    height: int = 240
-    fov_deg: float = 60.0
-    timing: Timing = field(default_factory=lambda: periodic(30.0))
-    # Plausibility (issue 14): width x height is the declared size; a frame whose
-    # pixels span fewer grey levels than this is blank (black, covered lens) and dropped.
-    min_contrast: int = 8
-
-
-@dataclass
-class LrfConfig:
-    """Hokuyo UTM-30LX class LRF: 270 deg, 1081 beams, 30 m, 20 Hz (§3.2.2, §4)."""
-
-    enabled: bool = True
-    fov_deg: float = 270.0
-    num_beams: int = 1081
-    range_min: float = 0.1
-    range_max: float = 30.0
-    range_noise_std: float = 0.01
-    dropout_prob: float = 0.002
-    timing: Timing = field(default_factory=lambda: periodic(20.0))
-    # Plausibility (issue 14): num_beams and range_min/range_max are the declared
-    # bounds; a scan with more beams than this fraction without a usable range
-    # (NaN, -inf, 0, below range_min) is a blind or covered laser and is dropped.
-    max_invalid_fraction: float = 0.5
-
-
-@dataclass
-class ImuConfig:
-    """Compass + gyro at 50 Hz (§3, MicroStrain 3DM-GX2 class)."""
-
-    heading_noise_std: float = math.radians(0.5)
-    heading_bias: float = math.radians(1.0)
-    gyro_noise_std: float = math.radians(0.2)
-    gyro_bias: float = math.radians(0.05)
-    accel_noise_std: float = 0.05
-    timing: Timing = field(default_factory=lambda: periodic(50.0))
-    # Plausibility (issue 14): gyro range (rad/s), compass range (rad), and the
-    # largest step of the compass against the integrated gyro between samples (rad).
-    max_yaw_rate: float = 5.0
-    max_abs_heading: float = 2.0 * math.pi
-    max_heading_jump: float = math.radians(15.0)
-
-
-@dataclass
-class EncoderConfig:
-    """Quadrature wheel encoders, cumulative ticks (§3.1)."""
-
-    ticks_per_rev: int = 4096
-    # Per-wheel tick-to-distance scale error (wheel radius calibration), drawn
-    # once per run; ground slip itself is station.drive.wheel_slip_std.
-    scale_error_std: float = 0.01
-    # Plausibility (issue 14): the fastest a wheel counter can count (ticks/s);
-    # the 0.89 m/s top speed on 0.17 m wheels is about 3,400.
-    max_tick_rate: float = 12000.0
 
 
 @dataclass
@@ -442,16 +379,6 @@ def validate(s: Scenario, source: str) -> None:
             raise bad(f"{key}.transport_delay", t.transport_delay, "must be >= 0")
         if t.release_tick <= 0:
             raise bad(f"{key}.release_tick", t.release_tick, "must be > 0")
-    cam = s.station.camera
-    if cam.width < 2 or cam.height < 2:
-        raise bad("station.camera.width/height", (cam.width, cam.height), "must be >= 2")
-    if not 1.0 < cam.fov_deg < 170.0:
-        raise bad("station.camera.fov_deg", cam.fov_deg, "must be in (1, 170)")
-    lrf = s.station.lrf
-    if lrf.num_beams < 2:
-        raise bad("station.lrf.num_beams", lrf.num_beams, "must be >= 2")
-    if not 0 < lrf.range_min < lrf.range_max:
-        raise bad("station.lrf.range_min", lrf.range_min, "need 0 < range_min < range_max")
     d = s.station.drive
     for name in ("mass", "yaw_inertia", "wheel_radius", "half_track", "motor_time_constant",
                  "max_wheel_accel", "max_wheel_force", "top_speed_full"):
@@ -470,6 +397,9 @@ def validate(s: Scenario, source: str) -> None:
     if not s.sim.parallel_min_latency >= 0:
         raise bad("sim.parallel_min_latency", s.sim.parallel_min_latency, "must be >= 0 s")
     try:
+        validate_camera_config(s.station.camera, f"{source}: station.camera")
+        validate_lrf_config(s.station.lrf, f"{source}: station.lrf")
+        validate_lrf_config(s.station.low_lrf, f"{source}: station.low_lrf")
         validate_road_config(s.road, f"{source}: road")
         validate_mcl_config(s.localization.mcl, f"{source}: localization.mcl")
         validate_hardware(s.hardware, f"{source}: hardware")

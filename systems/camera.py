@@ -31,8 +31,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
 
-from beobot_drake.config import CameraConfig
 from beobot_drake.messages import Image
+from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
 

@@ -15,9 +15,9 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem
 
-from beobot_drake.config import EncoderConfig
 from beobot_drake.messages import EncoderReading
 from beobot_drake.sensors.encoder_model import EncoderModel
+from beobot_drake.sensors.sensor_config import EncoderConfig
 
 
 class WheelEncoders(LeafSystem):

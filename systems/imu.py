@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from beobot_drake.config import ImuConfig
 from beobot_drake.messages import ImuReading
 from beobot_drake.sensors.imu_model import ImuModel, body_accel
+from beobot_drake.sensors.sensor_config import ImuConfig
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
 

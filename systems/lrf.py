@@ -14,9 +14,9 @@ from typing import Protocol
 
 import numpy as np
 
-from beobot_drake.config import LrfConfig
 from beobot_drake.messages import LaserScan
 from beobot_drake.sensors.lrf_model import LrfModel
+from beobot_drake.sensors.sensor_config import LrfConfig
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.crowd_snapshot import CrowdSnapshot

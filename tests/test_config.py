@@ -38,6 +38,9 @@ def test_overlay_sets_nested_values_and_keeps_the_rest():
     ("random_seed=-1", ["random_seed = -1", "[0, "]),
     ("localization.mcl.num_particles=0",
      ["--set localization.mcl.num_particles=0", "localization.mcl.num_particles = 0", ">= 2"]),
+    ("station.camera.width=1", ["station.camera.width/height = (1, 240)", ">= 2"]),
+    ("station.lrf.range_min=40", ["station.lrf.range_min = 40", "range_min < range_max"]),
+    ("station.low_lrf.dropout_prob=2", ["station.low_lrf.dropout_prob = 2", "[0, 1]"]),
 ])
 def test_bad_overlay_names_key_and_value(item, fragments):
     with pytest.raises(ScenarioError) as err:

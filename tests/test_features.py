@@ -8,7 +8,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.config import periodic
 from beobot_drake.messages import Image, Stamped
 from beobot_drake.perception.feature_maps import (
     INTENSITY,
@@ -22,6 +21,7 @@ from beobot_drake.perception.gist import GIST_DIM, compute_gist, grid_average_ma
 from beobot_drake.perception.segment_classifier import train
 from beobot_drake.systems.features import FeatureExtractor
 from beobot_drake.systems.segment_classifier import SegmentClassifierSystem
+from beobot_drake.timing_config import periodic
 
 CONFIG = FeaturesConfig()
 YY, XX = np.mgrid[0:120, 0:160]

@@ -13,7 +13,7 @@ import pytest
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
-from beobot_drake.config import load_scenario, periodic
+from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.converters import decode_motor_command
@@ -24,6 +24,7 @@ from beobot_drake.hardware.record_replay import Recorder, log_origin_utime, repl
 from beobot_drake.messages import MotorCommand
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import periodic
 
 OVERLAYS = ["station.camera.enabled=false", "route=ATHL", "crowd=low", "random_seed=2"]
 LIVE_S = 3.0

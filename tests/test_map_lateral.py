@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from beobot_drake.config import LrfConfig
 from beobot_drake.messages import LaserScan, LocationEstimate, Odometry, RoadEstimate
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.goal_manager import GoalManager, GoalState
@@ -16,6 +15,7 @@ from beobot_drake.navigation.map_lateral_config import (
     validate_map_lateral_config,
 )
 from beobot_drake.sensors.lrf_model import LrfModel
+from beobot_drake.sensors.sensor_config import LrfConfig
 
 LRF = LrfConfig()
 NO_PEOPLE = np.zeros((0, 3))

@@ -21,12 +21,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.config import periodic
 from beobot_drake.localization.localization_config import MclConfig
 from beobot_drake.localization.mcl import Particles, TopologicalMcl
 from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
 from beobot_drake.messages import Odometry
 from beobot_drake.systems.mcl import MonteCarloLocalizer
+from beobot_drake.timing_config import periodic
 from beobot_drake.world.loaded_world import LoadedWorld
 from beobot_drake.world.topological_map import Route, TopologicalMap
 

@@ -17,7 +17,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, Integrator
 
-from beobot_drake.config import EncoderConfig, ImuConfig, periodic
 from beobot_drake.datasets.breezyslam_log import read_breezyslam_log
 from beobot_drake.datasets.shared_data import shared_data_dir
 from beobot_drake.localization.localization_config import OdometryConfig
@@ -29,8 +28,10 @@ from beobot_drake.localization.odometry_filter import (
 from beobot_drake.messages import EncoderReading, ImuReading
 from beobot_drake.sensors.encoder_model import angle_to_ticks
 from beobot_drake.sensors.imu_model import ImuModel
+from beobot_drake.sensors.sensor_config import EncoderConfig, ImuConfig
 from beobot_drake.systems.encoders import WheelEncoders
 from beobot_drake.systems.odometry import FusedOdometry
+from beobot_drake.timing_config import periodic
 
 DATA = shared_data_dir()
 BREEZY = OdometryConfig(ticks_per_rev=2000, wheel_radius=0.077, half_track=0.165)

@@ -6,7 +6,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from beobot_drake.config import CameraConfig
 from beobot_drake.messages import ImuReading
 from beobot_drake.perception.road.heading_filter import (
     HeadingFilterState,
@@ -25,6 +24,7 @@ from beobot_drake.perception.road.road_heading import (
     vp_angle,
 )
 from beobot_drake.perception.road.road_messages import RoadLines
+from beobot_drake.sensors.sensor_config import CameraConfig
 
 W, H = 320, 240
 HORIZON = 119.5

@@ -16,7 +16,6 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import CameraConfig, ImuConfig
 from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.messages import Image, ImuReading
 from beobot_drake.perception.road.edges import compute_edge_map
@@ -25,6 +24,7 @@ from beobot_drake.perception.road.road_config import HeadingConfig, RoadConfig
 from beobot_drake.perception.road.road_heading import RoadHeadingEstimator
 from beobot_drake.perception.road.road_lines import recognize_road
 from beobot_drake.schedule import ModuleTiming, build_schedule
+from beobot_drake.sensors.sensor_config import CameraConfig, ImuConfig
 from beobot_drake.systems.camera import camera_info
 from beobot_drake.systems.road_canny import RoadCannySystem
 from beobot_drake.systems.road_full import RoadFullSystem

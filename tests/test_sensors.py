@@ -22,15 +22,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
-from beobot_drake.config import CameraConfig, EncoderConfig, ImuConfig, LrfConfig, periodic
 from beobot_drake.sensors.encoder_model import EncoderModel, angle_to_ticks, ticks_to_distance
 from beobot_drake.sensors.imu_model import GRAVITY, ImuModel, body_accel, wrap_angle
 from beobot_drake.sensors.lrf_model import LrfModel
 from beobot_drake.sensors.raycast import cast_rays, cast_rays_from_many
+from beobot_drake.sensors.sensor_config import CameraConfig, EncoderConfig, ImuConfig, LrfConfig
 from beobot_drake.systems.camera import AddCamera, CameraSampler
 from beobot_drake.systems.encoders import WheelEncoders
 from beobot_drake.systems.imu import ImuSensor
 from beobot_drake.systems.lrf import LaserScanner
+from beobot_drake.timing_config import periodic
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.crowd_snapshot import CrowdSnapshot
 
@@ -187,9 +188,9 @@ def test_lrf_deterministic_by_seed():
 
 
 def test_lrf_config_errors_name_the_field():
-    with pytest.raises(ValueError, match=r"station\.lrf\.num_beams.*got 1"):
+    with pytest.raises(ValueError, match=r"lrf\.num_beams = 1: must be >= 2"):
         LrfModel(LrfConfig(num_beams=1))
-    with pytest.raises(ValueError, match=r"station\.lrf\.dropout_prob"):
+    with pytest.raises(ValueError, match=r"lrf\.dropout_prob = 1\.5"):
         LrfModel(LrfConfig(dropout_prob=1.5))
 
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from beobot_drake.config import CameraConfig
 from beobot_drake.diagrams.pose_renderer import PoseRenderer
+from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.world.loaded_world import LoadedWorld
 
 

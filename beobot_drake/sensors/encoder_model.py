@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from beobot_drake.config import EncoderConfig
+from beobot_drake.sensors.sensor_config import EncoderConfig
 
 
 def angle_to_ticks(angle_rad: float, ticks_per_rev: int) -> int:

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from beobot_drake.config import ImuConfig
 from beobot_drake.messages import ImuReading
+from beobot_drake.sensors.sensor_config import ImuConfig
 
 GRAVITY = 9.80665
 

@@ -20,29 +20,15 @@ import math
 
 import numpy as np
 
-from beobot_drake.config import LrfConfig
 from beobot_drake.sensors.raycast import cast_rays
-
-
-def _check(cfg: LrfConfig) -> None:
-    checks = [
-        ("num_beams", cfg.num_beams, cfg.num_beams >= 2, ">= 2"),
-        ("fov_deg", cfg.fov_deg, 0.0 < cfg.fov_deg <= 360.0, "in (0, 360]"),
-        ("range_min", cfg.range_min, cfg.range_min >= 0.0, ">= 0"),
-        ("range_max", cfg.range_max, cfg.range_max > cfg.range_min, "> range_min"),
-        ("range_noise_std", cfg.range_noise_std, cfg.range_noise_std >= 0.0, ">= 0"),
-        ("dropout_prob", cfg.dropout_prob, 0.0 <= cfg.dropout_prob <= 1.0, "in [0, 1]"),
-    ]
-    for name, value, ok, rule in checks:
-        if not ok:
-            raise ValueError(f"scenario station.lrf.{name}: must be {rule}, got {value!r}")
+from beobot_drake.sensors.sensor_config import LrfConfig, validate_lrf_config
 
 
 class LrfModel:
     """Scan geometry and noise of the station LRF, built from ``LrfConfig``."""
 
     def __init__(self, config: LrfConfig) -> None:
-        _check(config)
+        validate_lrf_config(config)
         self.config = config
         fov = math.radians(config.fov_deg)
         self.angle_min = -0.5 * fov
