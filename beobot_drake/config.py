@@ -32,6 +32,7 @@ from beobot_drake.oracles import ORACLES
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
 from beobot_drake.perception.landmark_config import LandmarkConfig
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
+from beobot_drake.plant.drive_config import DriveConfig, validate_drive_config
 from beobot_drake.sensors.sensor_config import (
     CameraConfig,
     EncoderConfig,
@@ -55,28 +56,6 @@ LIGHTINGS = ("", "sunny", "cloudy", "late_afternoon", "training")
 
 class ScenarioError(ValueError):
     """A scenario file or overlay has a wrong key, type or value."""
-
-
-@dataclass
-class DriveConfig:
-    """Wheelchair base and motors (§3.2, §4: 0.89 m/s max, battery-limited)."""
-
-    mass: float = 150.0
-    yaw_inertia: float = 12.0
-    wheel_radius: float = 0.17
-    half_track: float = 0.26
-    motor_time_constant: float = 0.25
-    max_wheel_accel: float = 1.0
-    max_wheel_force: float = 400.0
-    top_speed_full: float = 0.89
-    # Top speed at an empty battery, as a fraction of ``top_speed_full``.
-    top_speed_empty_fraction: float = 0.7
-    battery_initial: float = 1.0
-    # Fraction of charge used per metre driven.
-    battery_drain_per_m: float = 2.0e-4
-    lateral_damping: float = 1.5e4
-    rolling_resistance: float = 0.015
-    wheel_slip_std: float = 0.0
 
 
 @dataclass
@@ -379,13 +358,6 @@ def validate(s: Scenario, source: str) -> None:
             raise bad(f"{key}.transport_delay", t.transport_delay, "must be >= 0")
         if t.release_tick <= 0:
             raise bad(f"{key}.release_tick", t.release_tick, "must be > 0")
-    d = s.station.drive
-    for name in ("mass", "yaw_inertia", "wheel_radius", "half_track", "motor_time_constant",
-                 "max_wheel_accel", "max_wheel_force", "top_speed_full"):
-        if getattr(d, name) <= 0:
-            raise bad(f"station.drive.{name}", getattr(d, name), "must be > 0")
-    if not 0 <= d.battery_initial <= 1:
-        raise bad("station.drive.battery_initial", d.battery_initial, "must be in [0, 1]")
     if s.crowd_model.pool_size < 0:
         raise bad("crowd_model.pool_size", s.crowd_model.pool_size, "must be >= 0")
     if s.sim.max_step <= 0:
@@ -400,6 +372,7 @@ def validate(s: Scenario, source: str) -> None:
         validate_camera_config(s.station.camera, f"{source}: station.camera")
         validate_lrf_config(s.station.lrf, f"{source}: station.lrf")
         validate_lrf_config(s.station.low_lrf, f"{source}: station.low_lrf")
+        validate_drive_config(s.station.drive, f"{source}: station.drive")
         validate_road_config(s.road, f"{source}: road")
         validate_mcl_config(s.localization.mcl, f"{source}: localization.mcl")
         validate_hardware(s.hardware, f"{source}: hardware")

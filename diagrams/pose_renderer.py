@@ -22,9 +22,10 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import CrowdConfig, DriveConfig, Scenario
+from beobot_drake.config import CrowdConfig, Scenario
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
 from beobot_drake.diagrams.robot import AddBeobot, camera_mount, set_start_pose
+from beobot_drake.plant.drive_config import DriveConfig
 from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.systems.camera import AddCamera
 from beobot_drake.systems.crowd import CrowdSource

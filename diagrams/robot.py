@@ -26,8 +26,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import Context
 
-from beobot_drake.config import DriveConfig
 from beobot_drake.models import model_path
+from beobot_drake.plant.drive_config import DriveConfig
 from beobot_drake.systems.beobot_handles import BeobotHandles
 
 BEOBOT_SDF = model_path("beobot2.sdf")

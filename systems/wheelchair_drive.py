@@ -15,9 +15,9 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import MatrixGain
 
-from beobot_drake.config import DriveConfig
 from beobot_drake.messages import MotorCommand
 from beobot_drake.plant import drive_model as dm
+from beobot_drake.plant.drive_config import DriveConfig
 from beobot_drake.systems.beobot_handles import BeobotHandles
 
 # Continuous state layout.

@@ -21,9 +21,10 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.config import DriveConfig, SimConfig
+from beobot_drake.config import SimConfig
 from beobot_drake.diagrams.robot import AddBeobot
 from beobot_drake.messages import MotorCommand
+from beobot_drake.plant.drive_config import DriveConfig
 from beobot_drake.systems.collision_monitor import CollisionMonitor
 from beobot_drake.systems.wheelchair_drive import WheelchairDrive
 from beobot_drake.world.collision_log import (

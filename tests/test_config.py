@@ -41,6 +41,8 @@ def test_overlay_sets_nested_values_and_keeps_the_rest():
     ("station.camera.width=1", ["station.camera.width/height = (1, 240)", ">= 2"]),
     ("station.lrf.range_min=40", ["station.lrf.range_min = 40", "range_min < range_max"]),
     ("station.low_lrf.dropout_prob=2", ["station.low_lrf.dropout_prob = 2", "[0, 1]"]),
+    ("station.drive.mass=0", ["station.drive.mass = 0", "> 0"]),
+    ("station.drive.battery_initial=1.5", ["station.drive.battery_initial = 1.5", "[0, 1]"]),
 ])
 def test_bad_overlay_names_key_and_value(item, fragments):
     with pytest.raises(ScenarioError) as err:

@@ -14,10 +14,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.config import DriveConfig, ScenarioError, SimConfig
+from beobot_drake.config import SimConfig
 from beobot_drake.diagrams.robot import AddBeobot, set_start_pose
 from beobot_drake.messages import MotorCommand
 from beobot_drake.plant import drive_model as dm
+from beobot_drake.plant.drive_config import DriveConfig
 from beobot_drake.systems.wheelchair_drive import WheelchairDrive
 
 CFG = DriveConfig()
@@ -77,7 +78,7 @@ def test_battery_rate_per_metre_and_step_check():
     assert model.battery_rate(-0.3, 0.3, 1.0) == pytest.approx(-CFG.battery_drain_per_m * 0.3)
     assert model.battery_rate(0.5, 0.5, 0.0) == 0.0
     dm.check_step(CFG, 0.01)
-    with pytest.raises(ScenarioError, match="sim.max_step = 0.02"):
+    with pytest.raises(ValueError, match="sim.max_step = 0.02"):
         dm.check_step(CFG, 0.02)
 
 

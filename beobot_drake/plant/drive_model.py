@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from beobot_drake.config import DriveConfig, ScenarioError
+from beobot_drake.plant.drive_config import DriveConfig
 
 GRAVITY = 9.81
 # The wheel speed loop pulls the ground speed of each wheel onto its lagged
@@ -56,14 +56,14 @@ def stable_max_step(config: DriveConfig) -> float:
 
 
 def check_step(config: DriveConfig, max_step: float) -> None:
-    """Raise ``ScenarioError`` if ``max_step`` exceeds m / C (explicit stiff damping)."""
+    """Raise ``ValueError`` if ``max_step`` exceeds m / C (explicit stiff damping)."""
     if config.lateral_damping <= 0:
-        raise ScenarioError(
+        raise ValueError(
             f"station.drive.lateral_damping = {config.lateral_damping!r}: must be > 0"
         )
     limit = stable_max_step(config)
     if max_step > limit * (1.0 + 1e-9):
-        raise ScenarioError(
+        raise ValueError(
             f"sim.max_step = {max_step!r}: exceeds station.drive.mass / "
             f"station.drive.lateral_damping = {limit:.4g} s; the explicit lateral "
             "no-slip damper would be unstable"
