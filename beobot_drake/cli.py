@@ -14,9 +14,10 @@ import argparse
 import json
 import sys
 
-from beobot_drake.config import CROWDS, DRIVERS, Scenario, ScenarioError, load_scenario
+from beobot_drake.config import DRIVERS, Scenario, ScenarioError, load_scenario
 from beobot_drake.meshcat_server import DEFAULT_HOST
 from beobot_drake.termination import Terminated, signal_exit, stop_signals_unwind
+from beobot_drake.world.world_config import CROWDS
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:

@@ -47,11 +47,16 @@ from beobot_drake.strict_yaml import safe_load_unique
 from beobot_drake.timing_config import BUSY_POLICIES, LATENCY_KINDS, Timing
 from beobot_drake.timing_config import Latency as Latency
 from beobot_drake.training_config import TrainingConfig
+from beobot_drake.world.world_config import (
+    CROWDS,
+    ROUTES,
+    CrowdConfig,
+    WorldConfig,
+    validate_crowd_config,
+    validate_world_config,
+)
 
-ROUTES = ("LIBR", "PROF", "ATHL")
-CROWDS = ("low", "high")
 DRIVERS = ("manual", "autonomous")
-LIGHTINGS = ("", "sunny", "cloudy", "late_afternoon", "training")
 
 
 class ScenarioError(ValueError):
@@ -85,32 +90,6 @@ class ManualDriverConfig:
     # Runs one transport hop after each scan (20 Hz, the motor command rate);
     # with the LRF off it falls back to a 20 Hz period (§3.2.3 last paragraph).
     timing: Timing = field(default_factory=lambda: Timing(after="lrf"))
-
-
-@dataclass
-class CrowdConfig:
-    """Pedestrians and service vehicles (Table I densities, DESIGN.md "World")."""
-
-    # People per metre of road; 0 or negative takes the Table I value.
-    density_per_m: float = -1.0
-    # 60 bodies cover LIBR high (0.97 people/m over ~60 m of road in range).
-    pool_size: int = 60
-    vehicle_pool_size: int = 2
-    spawn_radius_m: float = 30.0
-    walking_speed_mean: float = 1.3
-    walking_speed_std: float = 0.2
-    # People start stepping aside this close to the robot (late on purpose).
-    reaction_distance_m: float = 2.5
-    update_period: float = 1.0 / 30.0
-
-
-@dataclass
-class WorldConfig:
-    campus: str = "models/campus/campus.yaml"
-    # Empty takes the route's Table I lighting.
-    lighting: str = ""
-    # Shadow maps cost about 5 ms per camera frame on llvmpipe.
-    shadows: bool = False
 
 
 SIM_EXECUTORS = ("parallel", "inline")
@@ -339,8 +318,6 @@ def validate(s: Scenario, source: str) -> None:
     for o in s.oracles:
         if o not in ORACLES:
             raise bad("oracles", o, f"unknown oracle; valid: {', '.join(ORACLES)}")
-    if s.world.lighting not in LIGHTINGS:
-        raise bad("world.lighting", s.world.lighting, f"must be one of {LIGHTINGS}")
     for key, t in _iter_timings(s, ""):
         if not t.after and not (t.period > 0 and math.isfinite(t.period)):
             raise bad(f"{key}.period", t.period, "must be > 0 (or set `after`)")
@@ -358,8 +335,6 @@ def validate(s: Scenario, source: str) -> None:
             raise bad(f"{key}.transport_delay", t.transport_delay, "must be >= 0")
         if t.release_tick <= 0:
             raise bad(f"{key}.release_tick", t.release_tick, "must be > 0")
-    if s.crowd_model.pool_size < 0:
-        raise bad("crowd_model.pool_size", s.crowd_model.pool_size, "must be >= 0")
     if s.sim.max_step <= 0:
         raise bad("sim.max_step", s.sim.max_step, "must be > 0")
     if s.sim.executor not in SIM_EXECUTORS:
@@ -369,6 +344,8 @@ def validate(s: Scenario, source: str) -> None:
     if not s.sim.parallel_min_latency >= 0:
         raise bad("sim.parallel_min_latency", s.sim.parallel_min_latency, "must be >= 0 s")
     try:
+        validate_world_config(s.world, f"{source}: world")
+        validate_crowd_config(s.crowd_model, f"{source}: crowd_model")
         validate_camera_config(s.station.camera, f"{source}: station.camera")
         validate_lrf_config(s.station.lrf, f"{source}: station.lrf")
         validate_lrf_config(s.station.low_lrf, f"{source}: station.low_lrf")

@@ -22,7 +22,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import CrowdConfig, Scenario
+from beobot_drake.config import Scenario
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
 from beobot_drake.diagrams.robot import AddBeobot, camera_mount, set_start_pose
 from beobot_drake.plant.drive_config import DriveConfig
@@ -30,7 +30,9 @@ from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.systems.camera import AddCamera
 from beobot_drake.systems.crowd import CrowdSource
 from beobot_drake.world.crowd import CrowdModel
+from beobot_drake.world.lighting import lighting_or_table1
 from beobot_drake.world.loaded_world import LoadedWorld
+from beobot_drake.world.world_config import CrowdConfig
 
 _RENDERER = "pose_renderer_vtk"
 
@@ -105,7 +107,8 @@ class PoseRenderer:
     @staticmethod
     def for_station(scenario: Scenario, world: LoadedWorld) -> PoseRenderer:
         """The sim station camera's scene for ``scenario`` (for ``render_snapshot``)."""
-        return PoseRenderer(world, lighting=world.lighting(scenario),
+        lighting = lighting_or_table1(scenario.world.lighting, scenario.route, scenario.crowd)
+        return PoseRenderer(world, lighting=lighting,
                             camera=scenario.station.camera, crowd=scenario.crowd,
                             route=scenario.route, crowd_config=scenario.crowd_model,
                             seed=scenario.random_seed, shadows=scenario.world.shadows,

@@ -59,6 +59,7 @@ from beobot_drake.systems.wheelchair_drive import WheelchairDrive
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.collision_log import CollisionLog
 from beobot_drake.world.crowd import CrowdModel
+from beobot_drake.world.lighting import lighting_or_table1
 from beobot_drake.world.loaded_world import LoadedWorld
 
 RENDERER = "campus_vtk"
@@ -121,7 +122,7 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation=""), b)
     handles = AddBeobot(plant, scene_graph, st.drive)
-    lighting = world.lighting(scenario)
+    lighting = lighting_or_table1(scenario.world.lighting, scenario.route, scenario.crowd)
     campus = AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
                               shadows=scenario.world.shadows, renderer_name=RENDERER)
     plant.Finalize()

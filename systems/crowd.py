@@ -54,7 +54,6 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from beobot_drake.config import CrowdConfig
 from beobot_drake.world.crowd import (
     P_ACTIVE,
     P_X,
@@ -69,6 +68,7 @@ from beobot_drake.world.crowd import (
     CrowdModel,
 )
 from beobot_drake.world.crowd_snapshot import CrowdSnapshot
+from beobot_drake.world.world_config import CrowdConfig
 
 PERSON_HEIGHT_M = 1.7
 HEAD_RADIUS_M = 0.12

@@ -21,7 +21,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-from beobot_drake.config import CrowdConfig
 from beobot_drake.systems.crowd import CrowdSource
 from beobot_drake.world.crowd import (
     EXIT_HYSTERESIS_M,
@@ -42,6 +41,7 @@ from beobot_drake.world.crowd import (
     CrowdModel,
     table1_density,
 )
+from beobot_drake.world.world_config import CrowdConfig
 
 DT = 1.0 / 30.0
 # A long east-west road crossed by a north-south one at the origin.

@@ -32,7 +32,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-from beobot_drake.config import CrowdConfig
 from beobot_drake.systems.crowd import (
     HEAD_RADIUS_M,
     PERSON_HEIGHT_M,
@@ -42,6 +41,7 @@ from beobot_drake.systems.crowd import (
     person_colours,
 )
 from beobot_drake.world.crowd import PERSON_RADIUS_M, CrowdModel
+from beobot_drake.world.world_config import CrowdConfig
 
 CAMERA_Z_M = 1.17
 DISTANCE_M = 4.0

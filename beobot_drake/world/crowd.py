@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beobot_drake.config import CROWDS, ROUTES, CrowdConfig
 from beobot_drake.world.crowd_proximity import CrowdProximityLog
 from beobot_drake.world.crowd_snapshot import CrowdSnapshot
+from beobot_drake.world.world_config import CROWDS, ROUTES, CrowdConfig
 
 # Table I: pedestrian density, persons per metre of road.
 TABLE1_DENSITY: dict[tuple[str, str], float] = {

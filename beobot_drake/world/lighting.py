@@ -94,3 +94,8 @@ def lighting_for(route: str, crowd: str) -> str:
     except KeyError:
         raise ValueError(f"no Table I condition for route {route!r}, crowd {crowd!r}; "
                          "routes LIBR, PROF, ATHL, crowds low, high") from None
+
+
+def lighting_or_table1(lighting: str, route: str, crowd: str) -> str:
+    """``lighting`` (a preset name) if set, else Table I's condition for ``route`` and ``crowd``."""
+    return lighting or lighting_for(route, crowd)

@@ -9,11 +9,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from beobot_drake.config import Scenario
 from beobot_drake.models import model_path
 from beobot_drake.world.campus_spec import Campus, load_campus
 from beobot_drake.world.footprint_index import FootprintIndex
-from beobot_drake.world.lighting import lighting_for
 from beobot_drake.world.topological_map import Route, TopologicalMap, load_topological_map
 
 # The scenario names the shipped campus by its checkout path, models/campus/campus.yaml.
@@ -34,10 +32,6 @@ class LoadedWorld:
             raise ValueError(f"{self.campus_path.parent / TOPOLOGICAL_MAP_FILE}: unknown route "
                              f"{name!r}; valid routes: {', '.join(sorted(self.topo.routes))}")
         return self.topo.route(name)
-
-    def lighting(self, scenario: Scenario) -> str:
-        """The scenario's lighting, or the route's Table I condition."""
-        return scenario.world.lighting or lighting_for(scenario.route, scenario.crowd)
 
 
 def resolve_campus_path(path: str) -> Path:
