@@ -15,6 +15,7 @@ import time
 import cv2
 import numpy as np
 
+from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.perception.feature_maps import compute_feature_maps, small_image
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
 from beobot_drake.perception.front_end import compute_visual_features
@@ -45,8 +46,8 @@ def run(spacing_m: float = 8.0, repeats: int = 3) -> dict:
     config = FeaturesConfig()
     images, labels = [], []
     for route in ("LIBR", "PROF", "ATHL"):
-        frames = render_route_frames(world, route, spacing_m, lighting="training",
-                                     crowd="low", seed=0, speed_mps=10.0)
+        renderer = PoseRenderer(world, lighting="training", crowd="low", route=route, seed=0)
+        frames = render_route_frames(world, route, spacing_m, renderer, seed=0, speed_mps=10.0)
         images += list(frames.images)
         labels += frames.segment_ids
     small = [small_image(im, config) for im in images]

@@ -27,6 +27,7 @@ import time
 import cv2
 import numpy as np
 
+from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.messages import LocationEstimate
 from beobot_drake.perception.features_config import FeaturesConfig
 from beobot_drake.perception.front_end import compute_visual_features
@@ -85,9 +86,12 @@ def run(query_spacing_m: float = 4.0, seed: int = 0) -> dict:
     world = load_world("models/campus/campus.yaml")
     route = world.route(ROUTE)
     fc, config = FeaturesConfig(), LandmarkConfig()
-    train = render_route_frames(world, ROUTE, 1.0, lighting="training", crowd=None, seed=0)
-    test = render_route_frames(world, ROUTE, query_spacing_m, lighting="late_afternoon",
-                               crowd="low", seed=1, offset_m=0.5, jitter_lateral_m=0.3,
+    train = render_route_frames(world, ROUTE, 1.0, PoseRenderer(world, lighting="training",
+                                                                route=ROUTE), seed=0)
+    test = render_route_frames(world, ROUTE, query_spacing_m,
+                               PoseRenderer(world, lighting="late_afternoon", crowd="low",
+                                            route=ROUTE, seed=1),
+                               seed=1, offset_m=0.5, jitter_lateral_m=0.3,
                                jitter_heading_rad=0.03)
     start = time.perf_counter()
     real = build_landmark_database(

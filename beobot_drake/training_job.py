@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.brain import AddBrainToBuilder
+from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.perception.front_end import compute_visual_features
 from beobot_drake.perception.landmark_database import LandmarkDatabase, build_landmark_database
 from beobot_drake.perception.segment_classifier import train
@@ -67,9 +68,9 @@ def _train_into(directory: Path, scenario: Scenario, world: LoadedWorld, *,
     try:
         for i, route in enumerate(tr.routes):
             bar.set_postfix_str(route)
-            frames = render_route_frames(world, route, tr.spacing_m, lighting=tr.lighting,
-                                         crowd=tr.crowd or None, seed=tr.seed + i,
-                                         camera=scenario.station.camera,
+            renderer = PoseRenderer(world, lighting=tr.lighting, camera=scenario.station.camera,
+                                    crowd=tr.crowd or None, route=route, seed=tr.seed + i)
+            frames = render_route_frames(world, route, tr.spacing_m, renderer, seed=tr.seed + i,
                                          progress=lambda done, n: bar.update(1))
             features = [compute_visual_features(img, float(k), cfg.features)
                         for k, img in enumerate(frames.images)]

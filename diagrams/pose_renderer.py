@@ -75,6 +75,12 @@ class PoseRenderer:
         self._context = self._simulator.get_mutable_context()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
         self._initialized = False
+        self._image_shape = (cam.height, cam.width, 3)
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        """(H, W, 3) of every frame."""
+        return self._image_shape
 
     def render(self, x: float, y: float, yaw: float, t: float | None = None) -> np.ndarray:
         """The frame seen from (x, y, yaw); ``t`` (s, increasing) advances the crowd first."""

@@ -15,6 +15,7 @@ from pydrake.common.value import Value
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Latency, Timing
+from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
 from beobot_drake.messages import LocationEstimate, Odometry, Stamped
 from beobot_drake.perception.features_config import FeaturesConfig
@@ -56,9 +57,13 @@ class Drives:
 @pytest.fixture(scope="module")
 def drives(world) -> Drives:
     fc = FeaturesConfig()
-    train = render_route_frames(world, ROUTE, 1.0, lighting="training", crowd=None, seed=0)
-    test = render_route_frames(world, ROUTE, 1.0, lighting="late_afternoon", crowd="low", seed=1,
-                               offset_m=0.5, jitter_lateral_m=0.3, jitter_heading_rad=0.03)
+    train = render_route_frames(world, ROUTE, 1.0, PoseRenderer(world, lighting="training",
+                                                                route=ROUTE), seed=0)
+    test = render_route_frames(world, ROUTE, 1.0,
+                               PoseRenderer(world, lighting="late_afternoon", crowd="low",
+                                            route=ROUTE, seed=1),
+                               seed=1, offset_m=0.5, jitter_lateral_m=0.3,
+                               jitter_heading_rad=0.03)
     train_features = [compute_visual_features(im, 0.0, fc) for im in train.images]
     queries = [compute_visual_features(im, float(i), fc) for i, im in enumerate(test.images)]
     db = build_landmark_database(train, train_features, LandmarkConfig())

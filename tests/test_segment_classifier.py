@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
+from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.perception.features_config import FeaturesConfig, SegmentClassifierConfig
 from beobot_drake.perception.front_end import compute_visual_features
 from beobot_drake.perception.segment_classifier import (
@@ -30,8 +31,9 @@ def gists_along_routes(world, spacing, offset, lighting, seed):
     config = FeaturesConfig()
     gists, labels = [], []
     for route in ROUTES:
-        frames = render_route_frames(world, route, spacing, lighting=lighting, crowd="low",
-                                     seed=seed, offset_m=offset, speed_mps=FAST_DRIVE)
+        renderer = PoseRenderer(world, lighting=lighting, crowd="low", route=route, seed=seed)
+        frames = render_route_frames(world, route, spacing, renderer, seed=seed,
+                                     offset_m=offset, speed_mps=FAST_DRIVE)
         gists += [compute_visual_features(im, 0.0, config).gist for im in frames.images]
         labels += frames.segment_ids
     return np.array(gists), labels
@@ -148,3 +150,30 @@ def test_route_poses_labels_and_jitter(world):
     assert 0.3 < np.std(lateral) < 0.7 and 0.06 < np.std(j1[:, 2] - centre[:, 2]) < 0.14
     with pytest.raises(ValueError, match="rng"):
         route_poses(world, "PROF", 10.0, jitter_lateral_m=0.5)
+
+
+class _PoseStamps:
+    """A ``FrameRenderer`` without Drake: each frame holds the index of its call and its time."""
+
+    image_shape = (2, 3, 3)
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[float, float, float, float | None]] = []
+
+    def render(self, x: float, y: float, yaw: float, t: float | None = None) -> np.ndarray:
+        self.calls.append((x, y, yaw, t))
+        return np.full(self.image_shape, len(self.calls), np.uint8)
+
+
+def test_render_route_frames_renders_each_pose_with_the_given_renderer(world):
+    renderer = _PoseStamps()
+    progress: list[tuple[int, int]] = []
+    frames = render_route_frames(world, "PROF", 10.0, renderer, seed=0, offset_m=3.0,
+                                 speed_mps=2.0, progress=lambda done, n: progress.append((done, n)))
+    s, poses, labels = route_poses(world, "PROF", 10.0, offset_m=3.0)
+    n = len(s)
+    assert frames.images.shape == (n, 2, 3, 3)
+    assert [int(im[0, 0, 0]) for im in frames.images] == list(range(1, n + 1))
+    assert np.array_equal(np.array([c[:3] for c in renderer.calls]), poses)
+    assert [c[3] for c in renderer.calls] == pytest.approx((s - 3.0) / 2.0)
+    assert frames.segment_ids == labels and progress[-1] == (n, n)

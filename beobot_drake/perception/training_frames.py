@@ -3,7 +3,9 @@
 §4.1 trains the segment classifier and the landmark database from images
 taken while "manually driving the robot through all the paths". Here the
 robot is placed at poses along the route centre, one every ``spacing_m``
-metres of arc length, and the camera is rendered there (``PoseRenderer``).
+metres of arc length, and the camera is rendered there by a
+``FrameRenderer`` the caller passes in (the job layer and the tests pass
+``diagrams/pose_renderer.PoseRenderer``; this module stays free of Drake).
 Each frame is labelled with the topological-map segment id at its arc length
 (``Route.segment_at``). Optional jitter (lateral offset and heading error
 from a seeded generator) imitates a driver who does not hold the centre
@@ -15,12 +17,22 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
-from beobot_drake.diagrams.pose_renderer import PoseRenderer
-from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.world.loaded_world import LoadedWorld
+
+
+class FrameRenderer(Protocol):
+    """The station camera at chosen robot poses, in a scene that may move on in time."""
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        """(H, W, 3) of every frame."""
+
+    def render(self, x: float, y: float, yaw: float, t: float | None = None) -> np.ndarray:
+        """The uint8 frame seen from (x, y, yaw); ``t`` (s, increasing) advances the scene first."""
 
 
 @dataclass(frozen=True)
@@ -68,20 +80,18 @@ def route_poses(world: LoadedWorld, route_name: str, spacing_m: float, *, offset
     return s, poses, tuple(route.segments[i] for i in k)
 
 
-def render_route_frames(world: LoadedWorld, route_name: str, spacing_m: float, *, lighting: str,
-                        crowd: str | None, seed: int, jitter_lateral_m: float = 0.0,
+def render_route_frames(world: LoadedWorld, route_name: str, spacing_m: float,
+                        renderer: FrameRenderer, *, seed: int, jitter_lateral_m: float = 0.0,
                         jitter_heading_rad: float = 0.0,
                         progress: Callable[[int, int], None] | None = None,
-                        offset_m: float = 0.0, speed_mps: float = 0.7,
-                        camera: CameraConfig | None = None) -> TrainingFrames:
+                        offset_m: float = 0.0, speed_mps: float = 0.7) -> TrainingFrames:
     """Render labelled frames every ``spacing_m`` metres along ``route_name`` (§4.1).
 
-    ``lighting`` is a preset name (``beobot_drake.world.lighting.PRESETS``);
-    ``crowd`` a Table I level ("low", "high") or None for an empty campus;
-    ``seed`` seeds the crowd and the pose jitter. The first frame is at arc
-    length ``offset_m``. Between frames the crowd walks for
-    ``spacing_m / speed_mps`` seconds (0.7 m/s: the paper's autonomous speed
-    range, Table I). ``progress(done, total)`` is called after every frame.
+    ``renderer`` draws the scene (lighting, crowd, camera); ``seed`` seeds the
+    pose jitter. The first frame is at arc length ``offset_m``. Between frames
+    the scene (its crowd) moves on for ``spacing_m / speed_mps`` seconds
+    (0.7 m/s: the paper's autonomous speed range, Table I).
+    ``progress(done, total)`` is called after every frame.
     """
     if not speed_mps > 0:
         raise ValueError(f"speed_mps must be > 0, got {speed_mps!r}")
@@ -89,10 +99,7 @@ def render_route_frames(world: LoadedWorld, route_name: str, spacing_m: float, *
     s, poses, labels = route_poses(world, route_name, spacing_m, offset_m=offset_m, rng=rng,
                                    jitter_lateral_m=jitter_lateral_m,
                                    jitter_heading_rad=jitter_heading_rad)
-    renderer = PoseRenderer(world, lighting=lighting, camera=camera, crowd=crowd,
-                            route=route_name, seed=seed)
-    cam = camera or CameraConfig()
-    images = np.empty((len(s), cam.height, cam.width, 3), np.uint8)
+    images = np.empty((len(s), *renderer.image_shape), np.uint8)
     for i, (x, y, yaw) in enumerate(poses):
         images[i] = renderer.render(float(x), float(y), float(yaw),
                                     t=float(s[i] - s[0]) / speed_mps)
