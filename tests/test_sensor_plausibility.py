@@ -206,6 +206,12 @@ def test_a_compass_jump_the_gyro_did_not_feel_is_refused_until_it_is_undone():
     assert r.rejected == 5 and "from the gyro's prediction" in r.last_error
     r = admit(r, ImuReading(0.2, 0.1, 0.5), bounds.check)  # the bias is gone
     assert r.rejected == 5 and r.message.stamp == 0.2
+    # Stopped for 9 s after a slow turn (the watchdog held it): the rate at the last
+    # accepted reading, carried over the gap, would predict the 30 deg step exactly.
+    turning = ImuReading(0.2, 0.1, 2 * math.radians(30) / 9.0)
+    standing = ImuReading(9.2, 0.1 + math.radians(30), 0.0)
+    with pytest.raises(Implausible, match="from the gyro's prediction"):
+        bounds.check(standing, turning)
 
 
 def test_a_counter_reset_stays_implausible_however_long_ago_the_last_count():

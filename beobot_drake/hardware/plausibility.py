@@ -55,11 +55,18 @@ class ScanBounds:
 
 @dataclass(frozen=True)
 class ImuBounds:
-    """Gyro range (rad/s), compass range (rad), largest compass step against the gyro (rad)."""
+    """Gyro range (rad/s), compass range (rad), largest compass step against the gyro (rad).
+
+    The gyro is integrated over at most ``max_gap`` seconds since the last
+    accepted reading: over a longer gap (the compass refused, so the watchdog
+    has stopped the robot) the rates at the two ends say nothing about the
+    turn in between, and a standing robot does not turn.
+    """
 
     max_yaw_rate: float
     max_abs_heading: float
     max_heading_jump: float
+    max_gap: float = 0.5
 
     def check(self, reading: ImuReading, previous: ImuReading | None = None) -> None:
         rate, heading = reading.yaw_rate, reading.heading
@@ -71,7 +78,7 @@ class ImuBounds:
         if previous is None or not reading.stamp > previous.stamp:
             return
         # The compass must move as the gyro says it turned (trapezoid over the gap).
-        dt = reading.stamp - previous.stamp
+        dt = min(reading.stamp - previous.stamp, self.max_gap)
         predicted = previous.heading + 0.5 * (previous.yaw_rate + rate) * dt
         jump = math.remainder(heading - predicted, 2.0 * math.pi)
         if abs(jump) > self.max_heading_jump:
