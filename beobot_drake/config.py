@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.hardware.hardware_config import HardwareConfig, validate_hardware
 from beobot_drake.localization.localization_config import (
     MclConfig,
@@ -74,22 +75,6 @@ class StationConfig:
     imu: ImuConfig = field(default_factory=ImuConfig)
     encoders: EncoderConfig = field(default_factory=EncoderConfig)
     drive: DriveConfig = field(default_factory=DriveConfig)
-
-
-@dataclass
-class ManualDriverConfig:
-    """Route-following driver standing in for the human driver of §4."""
-
-    lookahead_m: float = 2.5
-    cruise_speed: float = 0.8
-    # Lateral offset from the road centre the driver keeps (§4.1 shifted runs).
-    lateral_offset_m: float = 0.0
-    # Run the brain's localization (odometry, vision, MCL) beside the driver,
-    # as §4.1 evaluates it on driven routes; the summary then has loc_error_*.
-    localize: bool = True
-    # Runs one transport hop after each scan (20 Hz, the motor command rate);
-    # with the LRF off it falls back to a 20 Hz period (§3.2.3 last paragraph).
-    timing: Timing = field(default_factory=lambda: Timing(after="lrf"))
 
 
 SIM_EXECUTORS = ("parallel", "inline")

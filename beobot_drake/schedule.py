@@ -12,7 +12,7 @@ simulation runs.
 import math
 from dataclasses import dataclass, replace
 
-from beobot_drake.config import Timing
+from beobot_drake.timing_config import Timing
 
 EPS = 1e-9
 

@@ -8,7 +8,8 @@ wait for people in its way; the algorithm is
 
 import numpy as np
 
-from beobot_drake.config import ManualDriverConfig, Timing
+from beobot_drake.config import Timing
+from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.driver.route_follower import RouteFollower
 from beobot_drake.messages import MotorCommand
 from beobot_drake.systems.timed import TimedModule

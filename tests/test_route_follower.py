@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from beobot_drake.config import ManualDriverConfig
+from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.driver.route_follower import RouteFollower
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beobot_drake.config import ManualDriverConfig
+from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.world.topological_map import Route
 
 
