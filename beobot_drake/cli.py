@@ -57,7 +57,7 @@ def _window(text: str) -> tuple[float, float]:
 
 def _exports(text: str) -> tuple[str, ...]:
     """``tum,mcap``: validated export names."""
-    from beobot_drake.export_job import parse_exports
+    from beobot_drake.apps.export_job import parse_exports
 
     try:
         return parse_exports(text)
@@ -122,8 +122,8 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_experiment_parsers(sub)
     _add_road_parsers(sub)
 
+    from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
     from beobot_drake.hardware.deploy_cli import add_subcommands
-    from beobot_drake.training_job import AddTrainedBrainToBuilder
 
     add_subcommands(sub, AddTrainedBrainToBuilder)
     return parser
@@ -272,7 +272,7 @@ def _experiment(command: str):
 
 
 def _train(args: argparse.Namespace) -> int:
-    from beobot_drake.training_job import ensure_artifacts, train_artifacts
+    from beobot_drake.apps.training_job import ensure_artifacts, train_artifacts
     from beobot_drake.world.loaded_world import load_world
 
     overlays = list(args.overlays)

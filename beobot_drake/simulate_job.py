@@ -36,17 +36,18 @@ from beobot_drake.analysis.run_metrics import motion_metrics
 from beobot_drake.analysis.timeline_chart import draw_timelines
 from beobot_drake.analysis.trace_io import load_trace
 from beobot_drake.analysis.trajectory_plot import plot_trajectory
-from beobot_drake.config import Scenario
-from beobot_drake.diagrams.closed_loop import ClosedLoop, MakeClosedLoop
-from beobot_drake.diagrams.module_registry import scenario_specs
-from beobot_drake.diagrams.robot import set_start_pose
-from beobot_drake.export_job import (
+from beobot_drake.apps.export_job import (
     dashboard_window,
     export_files,
     frames_dir,
     needs_streams,
     write_exports,
 )
+from beobot_drake.apps.training_job import ensure_artifacts
+from beobot_drake.config import Scenario
+from beobot_drake.diagrams.closed_loop import ClosedLoop, MakeClosedLoop
+from beobot_drake.diagrams.module_registry import scenario_specs
+from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.faults.fault_report import (
     SafetyRow,
     fault_report,
@@ -61,7 +62,6 @@ from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.systems.timed import TimedModule, attach_pool
-from beobot_drake.training_job import ensure_artifacts
 from beobot_drake.world.loaded_world import load_world
 
 CHUNK_S = 0.5

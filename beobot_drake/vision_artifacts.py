@@ -1,6 +1,6 @@
 """The trained vision artifacts: gist segment classifier and landmark database (§4.1).
 
-They are built by the training drive (``beobot_drake.training_job``) and
+They are built by the training drive (``beobot_drake.apps.training_job``) and
 cached under ``localization.training.cache_dir`` in a directory named by a
 hash of everything they depend on (``artifacts_key``): the campus files, the
 camera's image geometry, and the feature, classifier, landmark and training

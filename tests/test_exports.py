@@ -13,8 +13,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from beobot_drake.analysis.export_mcap import TOPICS
 from beobot_drake.analysis.export_tum import format_tum
+from beobot_drake.apps.export_job import parse_exports
 from beobot_drake.cli import main
-from beobot_drake.export_job import parse_exports
 
 DURATION_S = 6.0
 CAMERA_DURATION_S = 3.0
