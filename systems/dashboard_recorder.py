@@ -6,7 +6,7 @@ empty; ``plan_debug`` is the path planner's last ``PlanDebug`` and
 ``particles`` the MCL particle set), builds an
 ``analysis.dashboard.DashboardSnapshot`` and
 writes ``dashboard_<t>.png`` (Fig. 16) and ``local_map_<t>.png`` (Fig. 13,
-``navigation.map_figure.draw_local_map``) into ``out_dir``. It has no
+``analysis.map_figure.draw_local_map``) into ``out_dir``. It has no
 outputs, so it never feeds back into the loop.
 """
 
@@ -27,9 +27,9 @@ from beobot_drake.analysis.dashboard import (
     metre_ticks,
     segment_mass,
 )
+from beobot_drake.analysis.map_figure import draw_local_map
 from beobot_drake.localization.observations import LandmarkMatch
 from beobot_drake.messages import Image
-from beobot_drake.navigation.map_figure import draw_local_map
 from beobot_drake.navigation.planner_config import RobotConfig
 from beobot_drake.perception.feature_maps import small_image
 from beobot_drake.perception.features_config import FeaturesConfig

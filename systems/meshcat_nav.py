@@ -30,8 +30,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.perception import BaseField, Fields, PointCloud
 from pydrake.systems.framework import Context, EventStatus, LeafSystem
 
+from beobot_drake.analysis.map_figure import d_image
 from beobot_drake.navigation.local_map import LocalMap
-from beobot_drake.navigation.map_figure import d_image
 from beobot_drake.navigation.path_planner import PlanDebug
 from beobot_drake.systems.port_values import read_input
 from beobot_drake.world.topological_map import Route

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from beobot_drake.analysis.map_figure import draw_layers, draw_local_map, save_frames
 from beobot_drake.config import Latency, Timing
 from beobot_drake.messages import MotorCommand, Odometry
 from beobot_drake.navigation.local_map import LocalMap
-from beobot_drake.navigation.map_figure import draw_layers, draw_local_map, save_frames
 from beobot_drake.navigation.nav_goal import NavGoal
 from beobot_drake.navigation.path_planner import PathPlanner, PlannerState
 from beobot_drake.navigation.planner_config import PlannerConfig, TrackerConfig

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
 
+from beobot_drake.analysis.road_overlay import draw_road_overlay
 from beobot_drake.perception.road.edges import (
     canny_edges,
     compute_edge_map,
     edge_map_from_edges,
 )
 from beobot_drake.perception.road.line_tracker import LineTracker, TrackerState
-from beobot_drake.perception.road.overlay import draw_road_overlay
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
 from beobot_drake.perception.road.road_lines import (
     fit_points,

@@ -11,8 +11,8 @@ particles around the estimate (on the global map they are one dot), from a
 the same drawing serves the simulator recorder, logs and tests. The
 histogram shows the classifier's likelihood and the particles' weight per
 segment side by side. The camera overlay is
-``perception.road.overlay.draw_road_overlay``; the local map panel is the
-Fig. 13 drawing of ``navigation.map_figure``. The ground truth is drawn
+``analysis.road_overlay.draw_road_overlay``; the local map panel is the
+Fig. 13 drawing of ``analysis.map_figure``. The ground truth is drawn
 distinctly and labelled "truth (evaluation only)": the robot never sees it.
 """
 
@@ -27,13 +27,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
+from beobot_drake.analysis.map_figure import CYAN, plan_axes
+from beobot_drake.analysis.road_overlay import draw_road_overlay
 from beobot_drake.localization.observations import SegmentLikelihood
 from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate
 from beobot_drake.navigation.local_map import LocalMap
-from beobot_drake.navigation.map_figure import CYAN, plan_axes
 from beobot_drake.navigation.path_planner import PlanDebug
 from beobot_drake.navigation.planner_config import RobotConfig
-from beobot_drake.perception.road.overlay import draw_road_overlay
 from beobot_drake.perception.road.road_config import HeadingConfig
 from beobot_drake.perception.road.road_messages import RoadLines
 from beobot_drake.world.topological_map import Route, TopologicalMap

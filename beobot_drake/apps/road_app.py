@@ -32,6 +32,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from beobot_drake.analysis.road_overlay import draw_road_overlay
 from beobot_drake.config import load_scenario
 from beobot_drake.datasets.footage import Frame, open_footage, to_working_rgb
 from beobot_drake.perception.road.camera_calibration import (
@@ -42,7 +43,6 @@ from beobot_drake.perception.road.camera_calibration import (
     to_input,
 )
 from beobot_drake.perception.road.footage_road import FootageRoad, FootageStep
-from beobot_drake.perception.road.overlay import draw_road_overlay
 from beobot_drake.perception.road.road_config import RoadConfig
 
 CSV_FIELDS = ("frame", "stamp", "vp_u", "vp_v", "heading", "lateral", "confidence",
