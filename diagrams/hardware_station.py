@@ -50,7 +50,8 @@ from beobot_drake.hardware.converters import (
 )
 from beobot_drake.hardware.hardware_config import HardwareConfig, validate_hardware
 from beobot_drake.hardware.image_codec import check_image_array
-from beobot_drake.hardware.inbox import ChannelInbox, Check, Decoder
+from beobot_drake.hardware.inbox import ChannelInbox, Decoder
+from beobot_drake.hardware.plausibility import SensorBounds
 from beobot_drake.hardware.safety import missing_after
 from beobot_drake.hardware.station_clock import StationClock, periodic_seq
 from beobot_drake.hardware.status_codec import encode_status
@@ -112,9 +113,9 @@ def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None
     iface = b.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     inboxes: dict[str, ChannelInbox] = {}
 
-    def subscribe(name: str, channel: str, decode: Decoder, check: Check | None = None
-                  ) -> OutputPort:
-        inbox = ChannelInbox(channel, decode, clock, config.max_message_bytes, check)
+    def subscribe(name: str, channel: str, decode: Decoder,
+                  bounds: SensorBounds | None = None) -> OutputPort:
+        inbox = ChannelInbox(channel, decode, clock, config.max_message_bytes, bounds)
         inboxes[name] = inbox
         sub = b.AddNamedSystem(f"{name}_subscriber",
                                LcmSubscriberSystem(channel, InboxSerializer(inbox, lcm), iface))
@@ -136,7 +137,7 @@ def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None
         else:
             # Issue 14: data outside the sensor's declared bounds is dropped and counted.
             received = subscribe(port, channel, _DECODERS[port],
-                                 sensor_bounds(port, scenario.station).check)
+                                 sensor_bounds(port, scenario.station))
             conv = b.AddSystem(ReceivedMessage(output_name=port, model_value=_MODELS[port]))
             b.Connect(received, conv.get_input_port())
             out = conv.get_output_port()

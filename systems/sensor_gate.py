@@ -26,7 +26,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from beobot_drake.config import StationConfig
-from beobot_drake.hardware.inbox import Received, admit
+from beobot_drake.hardware.inbox import Received, admit, check_reference
 from beobot_drake.hardware.plausibility import (
     EncoderBounds,
     ImageBounds,
@@ -90,7 +90,7 @@ class SensorGate(LeafSystem):
         received, last_stamp = state.get_abstract_state(self._seen).get_value()
         if raw is not None and raw.stamp != last_stamp:
             state.get_mutable_abstract_state(self._seen).set_value(
-                (admit(received, raw, self._bounds.check), raw.stamp))
+                (admit(received, raw, self._bounds), raw.stamp))
         return EventStatus.Succeeded()
 
     def _calc_received(self, context, output) -> None:
@@ -98,8 +98,9 @@ class SensorGate(LeafSystem):
 
     def _calc(self, context, output) -> None:
         raw = self._raw.Eval(context)
-        held = context.get_abstract_state(self._seen).get_value()[0].message
-        msg = raw if raw is not None and plausible(self._bounds, raw, held) else held
+        received = context.get_abstract_state(self._seen).get_value()[0]
+        ok = raw is not None and plausible(self._bounds, raw, check_reference(received))
+        msg = raw if ok else received.message
         if msg is not None and context.get_time() - msg.stamp > self._max_age:
             msg = None
         output.set_value(msg)

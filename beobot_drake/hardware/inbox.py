@@ -6,7 +6,7 @@ never reaches the brain, which only ever sees ``Received.message``, the newest
 message that passed its decoder. Sequence-number gaps count as dropped
 (lost in transport). A message that decodes but lies outside its sensor's
 declared physical bounds (``plausibility.py``, issue 14) is rejected the same
-way: ``check(message, previous accepted message)``. ``offer`` is meant to be
+way: ``bounds.check(message, reference)``. ``offer`` is meant to be
 subscribed to the raw channel (``DrakeLcm.Subscribe``) so it sees every
 message, even those a slower diagram step never samples; it never raises,
 because LCM calls it from C. ``admit`` is the same bookkeeping for a message
@@ -20,14 +20,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from beobot_drake.hardware.converters import MessageRejected
-from beobot_drake.hardware.plausibility import Implausible
+from beobot_drake.hardware.plausibility import Implausible, SensorBounds
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.messages import Immutable
 
 # decode(data, channel, clock) -> (message, sequence number); raises MessageRejected.
 Decoder = Callable[[bytes, str, StationClock], tuple[object, int]]
-# check(message, previous accepted message or None); raises Implausible.
-Check = Callable[[object, object], None]
 
 
 @dataclass(frozen=True)
@@ -40,21 +38,30 @@ class Received(Immutable):
     rejected: int = 0
     dropped: int = 0
     last_error: str = ""
+    # What the bounds check the next message against; None: ``message``.
+    reference: object = None
 
     @property
     def accepted(self) -> int:
         return self.received - self.rejected
 
 
-def admit(r: Received, message: object, check: Check | None) -> Received:
-    """``r`` after one more ``message`` arrived: accepted, or rejected by ``check``."""
+def admit(r: Received, message: object, bounds: SensorBounds | None) -> Received:
+    """``r`` after one more ``message`` arrived: accepted, or rejected by ``bounds``."""
     r = replace(r, received=r.received + 1)
-    if check is not None:
+    if bounds is not None:
+        ref = check_reference(r)
         try:
-            check(message, r.message)
+            bounds.check(message, ref)
         except Implausible as err:
-            return reject(r, f"{r.channel}: {err}")
-    return replace(r, message=message)
+            return replace(reject(r, f"{r.channel}: {err}"),
+                           reference=bounds.advance(ref, message))
+    return replace(r, message=message, reference=None)
+
+
+def check_reference(r: Received) -> object:
+    """What the channel's next message is checked against."""
+    return r.message if r.reference is None else r.reference
 
 
 def reject(r: Received, why: str) -> Received:
@@ -66,10 +73,10 @@ class ChannelInbox:
     """Feeds every message of ``channel`` through ``decode``; ``latest`` is the result."""
 
     def __init__(self, channel: str, decode: Decoder, clock: StationClock,
-                 max_bytes: int, check: Check | None = None) -> None:
+                 max_bytes: int, bounds: SensorBounds | None = None) -> None:
         self.channel = channel
         self._decode = decode
-        self._check = check
+        self._bounds = bounds
         self._clock = clock
         self._max_bytes = max_bytes
         self._last_seq: int | None = None
@@ -93,7 +100,7 @@ class ChannelInbox:
         if self._last_seq is not None and seq > self._last_seq + 1:
             r = replace(r, dropped=r.dropped + seq - self._last_seq - 1)
         self._last_seq = seq
-        return self._keep(admit(r, message, self._check))
+        return self._keep(admit(r, message, self._bounds))
 
     def _keep(self, r: Received) -> Received:
         self.latest = r

@@ -7,8 +7,10 @@ gyro did not feel, a wheel counter that counts faster than the wheel can turn,
 a blank frame). Such data is dropped and counted like a malformed message, so
 when it persists the watchdog sees the sensor as lost (``safety.py``). The
 hardware inbox (``inbox.py``) and the sim station's ``SensorGate`` run the same
-checks. Pure functions of plain numbers; ``check(message, previous)`` takes the
-channel's previous accepted message for the checks that compare two samples.
+checks. Pure functions of plain numbers; ``check(message, reference)`` takes
+the channel's reference for the checks that compare two samples: the newest
+accepted message, or what ``advance`` made of it since (the IMU's heading
+carried by the gyro).
 """
 
 from __future__ import annotations
@@ -33,8 +35,17 @@ class Implausible(ValueError):
         self.field, self.value = field, value
 
 
+class Bounds:
+    """A sensor's declared bounds: ``check(message, reference)`` raises ``Implausible``;
+    ``advance`` is the reference a refused message leaves for the next check (by
+    default the one it had: the newest accepted message)."""
+
+    def advance(self, reference: object, refused: object) -> object:
+        return reference
+
+
 @dataclass(frozen=True)
-class ScanBounds:
+class ScanBounds(Bounds):
     """LRF: beam count, range limits (m), largest fraction of beams without a range."""
 
     num_beams: int
@@ -54,13 +65,16 @@ class ScanBounds:
 
 
 @dataclass(frozen=True)
-class ImuBounds:
+class ImuBounds(Bounds):
     """Gyro range (rad/s), compass range (rad), largest compass step against the gyro (rad).
 
-    The gyro is integrated over at most ``max_gap`` seconds since the last
-    accepted reading: over a longer gap (the compass refused, so the watchdog
-    has stopped the robot) the rates at the two ends say nothing about the
-    turn in between, and a standing robot does not turn.
+    The compass is checked against the reference heading carried forward by
+    the gyro. A refused reading still advances the reference by its gyro rate
+    (``advance``): a compass fault (a bias) leaves the gyro good, so when the
+    bias goes the compass agrees with the gyro-carried heading again, also
+    after a turn. Over a gap in arrivals longer than ``max_gap`` the rates at
+    the two ends say nothing about the turn in between; it counts as
+    ``max_gap`` (after a gap the watchdog has stopped the robot).
     """
 
     max_yaw_rate: float
@@ -77,19 +91,31 @@ class ImuBounds:
                               f"beyond the compass's +-{self.max_abs_heading:.4g} rad")
         if previous is None or not reading.stamp > previous.stamp:
             return
-        # The compass must move as the gyro says it turned (trapezoid over the gap).
-        dt = min(reading.stamp - previous.stamp, self.max_gap)
-        predicted = previous.heading + 0.5 * (previous.yaw_rate + rate) * dt
+        # The compass must move as the gyro says it turned.
+        predicted = self._carried(previous, reading)
         jump = math.remainder(heading - predicted, 2.0 * math.pi)
         if abs(jump) > self.max_heading_jump:
             raise Implausible("heading", heading,
                               f"{math.degrees(jump):+.1f} deg from the gyro's prediction "
-                              f"{predicted:.4f} over {dt:.3f} s (limit "
-                              f"{math.degrees(self.max_heading_jump):.1f} deg)")
+                              f"{predicted:.4f} (limit {math.degrees(self.max_heading_jump):.1f}"
+                              " deg)")
+
+    def advance(self, reference: ImuReading | None, refused: ImuReading) -> ImuReading | None:
+        """The reference after ``refused``: carried by its gyro rate if that is plausible."""
+        if reference is None or not (abs(refused.yaw_rate) <= self.max_yaw_rate
+                                     and refused.stamp > reference.stamp):
+            return reference
+        return ImuReading(refused.stamp, math.remainder(self._carried(reference, refused),
+                                                        2.0 * math.pi), refused.yaw_rate)
+
+    def _carried(self, reference: ImuReading, reading: ImuReading) -> float:
+        """``reference``'s heading carried to ``reading``'s stamp by the gyro (trapezoid)."""
+        dt = min(reading.stamp - reference.stamp, self.max_gap)
+        return reference.heading + 0.5 * (reference.yaw_rate + reading.yaw_rate) * dt
 
 
 @dataclass(frozen=True)
-class EncoderBounds:
+class EncoderBounds(Bounds):
     """The fastest a wheel counter can count (ticks/s), over at most ``max_gap`` seconds.
 
     The gap is capped so that a counter reset (counts back to 0) stays
@@ -117,7 +143,7 @@ class EncoderBounds:
 
 
 @dataclass(frozen=True)
-class ImageBounds:
+class ImageBounds(Bounds):
     """Frame size (px) and the fewest grey levels a real scene spans; a frame may not
     repeat the previous one (the sim camera has no noise, so a robot standing still in
     a still scene reads as a frozen camera: the watchdog then caps a speed that is 0)."""
