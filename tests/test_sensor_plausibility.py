@@ -197,15 +197,22 @@ def test_a_compass_jump_the_gyro_did_not_feel_is_refused_until_it_is_undone():
                        max_heading_jump=math.radians(15))
     r = Received("imu")
     for i in range(5):  # turning at 0.5 rad/s: consistent
-        r = admit(r, ImuReading(0.02 * i, 0.01 * i, 0.5), bounds.check)
+        r = admit(r, ImuReading(0.02 * i, 0.01 * i, 0.5), bounds)
     assert r.rejected == 0
     jumped = [ImuReading(0.1 + 0.02 * i, 0.05 + 0.01 * i + math.radians(30), 0.5)
               for i in range(5)]
     for reading in jumped:
-        r = admit(r, reading, bounds.check)
+        r = admit(r, reading, bounds)
     assert r.rejected == 5 and "from the gyro's prediction" in r.last_error
-    r = admit(r, ImuReading(0.2, 0.1, 0.5), bounds.check)  # the bias is gone
+    r = admit(r, ImuReading(0.2, 0.1, 0.5), bounds)  # the bias is gone
     assert r.rejected == 5 and r.message.stamp == 0.2
+    # A bias through a 1 rad turn: the refused readings still carry the reference
+    # by the gyro, so the compass is taken back when the bias goes, after the turn.
+    for i in range(1, 101):
+        r = admit(r, ImuReading(0.2 + 0.02 * i, 0.1 + 0.01 * i + math.radians(30), 0.5), bounds)
+    assert r.rejected == 105 and r.message.stamp == 0.2
+    r = admit(r, ImuReading(2.22, 1.11, 0.5), bounds)
+    assert r.rejected == 105 and r.message.stamp == 2.22
     # Stopped for 9 s after a slow turn (the watchdog held it): the rate at the last
     # accepted reading, carried over the gap, would predict the 30 deg step exactly.
     turning = ImuReading(0.2, 0.1, 2 * math.radians(30) / 9.0)
