@@ -40,7 +40,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import StationConfig, load_scenario
+from beobot_drake.config import StationConfig
+from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.sensors.lrf_model import LrfModel
 from beobot_drake.sensors.sensor_config import CameraConfig
 from beobot_drake.systems.camera import AddCamera, camera_info

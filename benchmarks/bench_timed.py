@@ -5,8 +5,8 @@ import time
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import Latency, Timing
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Latency, Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

@@ -14,8 +14,9 @@ import argparse
 import json
 import sys
 
-from beobot_drake.config import DRIVERS, Scenario, ScenarioError, load_scenario
+from beobot_drake.config import DRIVERS, Scenario
 from beobot_drake.meshcat_server import DEFAULT_HOST
+from beobot_drake.scenario_loading import ScenarioError, load_scenario
 from beobot_drake.termination import Terminated, signal_exit, stop_signals_unwind
 from beobot_drake.world.world_config import CROWDS
 

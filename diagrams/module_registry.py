@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from beobot_drake.config import Scenario, Timing
+from beobot_drake.config import Scenario
 from beobot_drake.schedule import ModuleTiming, ScheduleEntry, build_schedule
 from beobot_drake.systems.camera import CameraSampler
 from beobot_drake.systems.features import FeatureExtractor
@@ -39,6 +39,7 @@ from beobot_drake.systems.road_heading import RoadHeadingSystem
 from beobot_drake.systems.road_tracking import RoadTrackingSystem
 from beobot_drake.systems.segment_classifier import SegmentClassifierSystem
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.vision_artifacts import VisionArtifacts
 from beobot_drake.world.topological_map import Route

@@ -16,7 +16,7 @@ from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 
-from beobot_drake.config import Scenario, Timing
+from beobot_drake.config import Scenario
 from beobot_drake.diagrams.sim_station import MakeSimStation, SimStation
 from beobot_drake.hardware.converters import (
     decode_motor_command,
@@ -31,6 +31,7 @@ from beobot_drake.hardware.station_clock import StationClock, periodic_seq
 from beobot_drake.messages import MotorCommand
 from beobot_drake.systems.lcm_converters import MessageEncoder, ReceivedMessage
 from beobot_drake.systems.lcm_serializers import BytesSerializer, InboxSerializer
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.loaded_world import LoadedWorld
 from beobot_drake.world.topological_map import Route

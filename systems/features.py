@@ -7,12 +7,12 @@ with the frame's acquisition time. Nothing is published before the first
 frame. The algorithm is ``beobot_drake.perception.front_end``.
 """
 
-from beobot_drake.config import Timing
 from beobot_drake.messages import Image
 from beobot_drake.perception.features_config import FeaturesConfig
 from beobot_drake.perception.front_end import compute_visual_features
 from beobot_drake.perception.visual_features import VisualFeatures
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

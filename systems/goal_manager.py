@@ -8,11 +8,11 @@ intermediate goal, the map heading, turns and the stop; the algorithm is
 degraded modes of §3.2.3 take over.
 """
 
-from beobot_drake.config import Timing
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.goal_manager import GoalManager, GoalState
 from beobot_drake.navigation.nav_goal import NavGoal
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.topological_map import Route
 

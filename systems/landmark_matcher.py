@@ -28,7 +28,6 @@ return at once. A found match takes the declared ~3 s latency.
 
 import math
 
-from beobot_drake.config import Timing
 from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
 from beobot_drake.messages import LocationEstimate, Odometry
 from beobot_drake.perception.landmark_config import LandmarkConfig
@@ -36,6 +35,7 @@ from beobot_drake.perception.landmark_database import LandmarkDatabase
 from beobot_drake.perception.landmark_matcher import match_landmark
 from beobot_drake.perception.visual_features import VisualFeatures
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

@@ -8,11 +8,11 @@ wait for people in its way; the algorithm is
 
 import numpy as np
 
-from beobot_drake.config import Timing
 from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.driver.route_follower import RouteFollower
 from beobot_drake.messages import MotorCommand
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.topological_map import Route
 

@@ -19,11 +19,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from beobot_drake.config import Timing
 from beobot_drake.localization.localization_config import MclConfig
 from beobot_drake.localization.mcl import Particles, TopologicalMcl
 from beobot_drake.messages import Immutable, LocationEstimate
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.topological_map import Route
 

@@ -13,11 +13,11 @@ here: ``messages.Odometry`` has no field for u_t, so MCL applies
 ``longitudinal_motion`` itself with the map's road direction per particle.
 """
 
-from beobot_drake.config import Timing
 from beobot_drake.localization.localization_config import OdometryConfig
 from beobot_drake.localization.odometry_filter import OdometryFilter, OdometryState
 from beobot_drake.messages import Odometry
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

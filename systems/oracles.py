@@ -8,9 +8,9 @@ output ports and rates, so the brain wiring is identical; the algorithms are
 from collections.abc import Callable
 from functools import partial
 
-from beobot_drake.config import Timing
 from beobot_drake.oracles import oracle_location, oracle_road
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.topological_map import Route
 

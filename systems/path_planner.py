@@ -16,11 +16,11 @@ the first plan) for the brain log.
 
 from dataclasses import replace
 
-from beobot_drake.config import Timing
 from beobot_drake.messages import MotorCommand
 from beobot_drake.navigation import path_planner as planning
 from beobot_drake.navigation.planner_config import PlannerConfig
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

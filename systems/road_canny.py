@@ -5,12 +5,12 @@ Triggered after each camera frame; publishes the frame's
 acquisition time), or nothing before the first frame.
 """
 
-from beobot_drake.config import Timing
 from beobot_drake.messages import Image
 from beobot_drake.perception.road.edges import compute_edge_map
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
 from beobot_drake.perception.road.road_messages import EdgeMap
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

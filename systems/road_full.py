@@ -9,11 +9,11 @@ Memory: the previous VP column.
 
 import math
 
-from beobot_drake.config import Timing
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
 from beobot_drake.perception.road.road_lines import recognize_road
 from beobot_drake.perception.road.road_messages import EdgeMap, RoadLines
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

@@ -9,11 +9,11 @@ newest frame used, or nothing before the first IMU reading. Memory:
 ``road_heading.RoadHeadingState`` (at most 100 + 60 floats and the lock).
 """
 
-from beobot_drake.config import Timing
 from beobot_drake.messages import ImuReading, RoadEstimate
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
 from beobot_drake.perception.road.road_heading import RoadHeadingEstimator, RoadHeadingState
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

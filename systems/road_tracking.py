@@ -8,11 +8,11 @@ frame's acquisition time. Memory: ``line_tracker.TrackerState`` (the tracks
 and the last few edge maps, shared read-only arrays).
 """
 
-from beobot_drake.config import Timing
 from beobot_drake.perception.road.line_tracker import LineTracker, TrackerState
 from beobot_drake.perception.road.road_config import RoadConfig, validate_road_config
 from beobot_drake.perception.road.road_messages import EdgeMap, RoadLines
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

@@ -59,9 +59,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue, Value
 from pydrake.systems.framework import EventStatus, InputPort, LeafSystem
 
-from beobot_drake.config import Timing
 from beobot_drake.messages import Immutable, Stamped, merge_sources
 from beobot_drake.systems.compute_pool import ComputePool
+from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace, TraceRow
 
 _EPS = 1e-9

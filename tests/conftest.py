@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import pytest
 
-from beobot_drake.config import load_scenario
+from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.loaded_world import LoadedWorld, load_world
 
 DURATIONS_KEY = "beobot/test_durations"

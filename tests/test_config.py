@@ -2,7 +2,8 @@
 
 import pytest
 
-from beobot_drake.config import Scenario, ScenarioError, load_scenario
+from beobot_drake.config import Scenario
+from beobot_drake.scenario_loading import ScenarioError, load_scenario
 from beobot_drake.strict_yaml import safe_load_unique
 
 

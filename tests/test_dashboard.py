@@ -17,7 +17,6 @@ from beobot_drake.analysis.dashboard import (
     draw_dashboard,
     segment_mass,
 )
-from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.brain import MakeBrain
 from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.diagrams.robot import set_start_pose
@@ -28,6 +27,7 @@ from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate
 from beobot_drake.navigation.local_map import UNKNOWN, LocalMap
 from beobot_drake.navigation.path_planner import PlanDebug
 from beobot_drake.perception.road.road_messages import RoadLines
+from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.station_ports import SENSOR_PORTS
 from beobot_drake.systems.dashboard_recorder import DashboardRecorder
 from beobot_drake.timing_trace import TimingTrace

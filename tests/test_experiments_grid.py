@@ -6,7 +6,7 @@ import json
 import pytest
 
 from beobot_drake.cli import main
-from beobot_drake.config import Scenario, load_scenario
+from beobot_drake.config import Scenario
 from beobot_drake.experiments.protocol import (
     LATERAL_OFFSETS_M,
     ProtocolError,
@@ -16,6 +16,7 @@ from beobot_drake.experiments.protocol import (
 from beobot_drake.experiments.sweep_grid import parse_sweep, sweep_specs
 from beobot_drake.experiments.task_key import task_key
 from beobot_drake.experiments.value_lists import ValueListError, split_key_values
+from beobot_drake.scenario_loading import load_scenario
 
 
 def test_value_list_keeps_commas_inside_braces_brackets_and_quotes():

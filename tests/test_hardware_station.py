@@ -13,7 +13,6 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.hardware_station import MakeHardwareStation
 from beobot_drake.diagrams.station import MakeStation
@@ -31,6 +30,7 @@ from beobot_drake.hardware.safety_messages import STATE_ESTOP, STATE_OK, STATE_S
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import EncoderReading, ImuReading, LaserScan, MotorCommand
+from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.station_ports import STATION_PORTS
 
 NO_CAMERA = ["station.camera.enabled=false"]

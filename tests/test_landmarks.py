@@ -14,7 +14,6 @@ import pytest
 from pydrake.common.value import Value
 from pydrake.systems.analysis import Simulator
 
-from beobot_drake.config import Latency, Timing
 from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
 from beobot_drake.messages import LocationEstimate, Odometry, Stamped
@@ -37,6 +36,7 @@ from beobot_drake.perception.region_keypoints import (
 from beobot_drake.perception.salient_similarity import sf_prox, sf_sim, sf_sim_matrix
 from beobot_drake.perception.training_frames import TrainingFrames, render_route_frames
 from beobot_drake.systems.landmark_matcher import LandmarkMatcher
+from beobot_drake.timing_config import Latency, Timing
 from beobot_drake.timing_trace import TimingTrace
 
 ROUTE = "ATHL"

@@ -15,8 +15,8 @@ import math
 
 import pytest
 
-from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.campus_spec import Obstacle
 from beobot_drake.world.footprint_index import FootprintIndex

@@ -2,9 +2,9 @@
 
 import pytest
 
-from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.brain import MakeBrain, MakeLocalizer
 from beobot_drake.diagrams.module_registry import scenario_schedule, scenario_specs
+from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.schedule import ScheduleError
 
 CASES = {

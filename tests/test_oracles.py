@@ -4,11 +4,11 @@ import math
 
 import pytest
 
-from beobot_drake.config import ScenarioError, load_scenario
 from beobot_drake.diagrams.brain import MakeBrain
 from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.messages import GroundTruth
 from beobot_drake.oracles import oracle_road
+from beobot_drake.scenario_loading import ScenarioError, load_scenario
 
 
 def _truth_beside_route(route, lateral: float) -> GroundTruth:

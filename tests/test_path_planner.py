@@ -8,13 +8,13 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.analysis.map_figure import draw_layers, draw_local_map, save_frames
-from beobot_drake.config import Latency, Timing
 from beobot_drake.messages import MotorCommand, Odometry
 from beobot_drake.navigation.local_map import LocalMap
 from beobot_drake.navigation.nav_goal import NavGoal
 from beobot_drake.navigation.path_planner import PathPlanner, PlannerState
 from beobot_drake.navigation.planner_config import PlannerConfig, TrackerConfig
 from beobot_drake.systems.path_planner import PathPlanner as PathPlannerSystem
+from beobot_drake.timing_config import Latency, Timing
 
 CELL = 0.15
 CFG = PlannerConfig()

@@ -19,7 +19,6 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.config import load_scenario
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.hardware.converters import (
     MessageRejected,
@@ -37,6 +36,7 @@ from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import EncoderReading, ImuReading, LaserScan, MotorCommand
 from beobot_drake.navigation.scan_validation import ScanError, check_scan_bounds
+from beobot_drake.scenario_loading import load_scenario
 
 ORIGIN = 1_700_000_000_000_000
 OVERLAYS = ["station.camera.enabled=false", "station.low_lrf.enabled=false"]

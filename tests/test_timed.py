@@ -7,9 +7,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import Latency, Timing
 from beobot_drake.schedule import ModuleTiming, ScheduleError, build_schedule, format_schedule
 from beobot_drake.systems.timed import TimedModule
+from beobot_drake.timing_config import Latency, Timing
 from beobot_drake.timing_trace import TimingTrace
 
 

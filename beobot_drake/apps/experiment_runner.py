@@ -19,7 +19,7 @@ import yaml
 from tqdm import tqdm
 
 from beobot_drake.apps.executors import check_executor, run_tasks
-from beobot_drake.config import Scenario, load_scenario
+from beobot_drake.config import Scenario
 from beobot_drake.experiments.run_cache import (
     is_done,
     read_summary,
@@ -30,6 +30,7 @@ from beobot_drake.experiments.run_cache import (
 from beobot_drake.experiments.run_timing import trace_timing
 from beobot_drake.experiments.task import RunTask, TaskOutcome, TaskSpec
 from beobot_drake.experiments.task_key import task_key
+from beobot_drake.scenario_loading import load_scenario
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,6 @@ import cv2
 import numpy as np
 
 from beobot_drake.analysis.road_overlay import draw_road_overlay
-from beobot_drake.config import load_scenario
 from beobot_drake.datasets.footage import Frame, open_footage, to_working_rgb
 from beobot_drake.perception.road.camera_calibration import (
     WORK_SIZE,
@@ -44,6 +43,7 @@ from beobot_drake.perception.road.camera_calibration import (
 )
 from beobot_drake.perception.road.footage_road import FootageRoad, FootageStep
 from beobot_drake.perception.road.road_config import RoadConfig
+from beobot_drake.scenario_loading import load_scenario
 
 CSV_FIELDS = ("frame", "stamp", "vp_u", "vp_v", "heading", "lateral", "confidence",
               "n_lines", "lines", "ms")

@@ -41,7 +41,8 @@ def scenario_from_yaml(text: str, source: str):
     """The ``Scenario`` a ``RunTask`` carries (``yaml.safe_dump`` of its dict), validated."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from beobot_drake.config import Scenario, validate
+    from beobot_drake.config import Scenario
+    from beobot_drake.scenario_loading import validate
 
     scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario())
     validate(scenario, source)

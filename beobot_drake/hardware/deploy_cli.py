@@ -13,11 +13,12 @@ import json
 import sys
 from collections.abc import Callable
 
-from beobot_drake.config import Scenario, ScenarioError, load_scenario
+from beobot_drake.config import Scenario
 from beobot_drake.diagrams.hardware_loop import BrainFactory
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
+from beobot_drake.scenario_loading import ScenarioError, load_scenario
 
 Handler = Callable[[argparse.Namespace], int]
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from pydrake.systems.analysis import Simulator
 
-from beobot_drake.config import Scenario, Timing
+from beobot_drake.config import Scenario
 from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, MakeHardwareLoop
 from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
@@ -28,6 +28,7 @@ from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.hardware.station_clock import StationClock
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
+from beobot_drake.timing_config import Timing
 from beobot_drake.world.loaded_world import load_world
 
 CHUNK_S = 0.5
