@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import yaml
 
-from beobot_drake.world.topological_map import (
+from beobot_drake.world.topological_map import wrap_angle
+from beobot_drake.world.topological_map_file import (
     TopologicalMapError,
     load_topological_map,
     topological_map_from_dict,
-    wrap_angle,
 )
 
 PAPER_LENGTHS = {"LIBR": 511.25, "PROF": 615.48, "ATHL": 401.16}

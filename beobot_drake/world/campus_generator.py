@@ -29,7 +29,8 @@ from beobot_drake.world.campus_layout import ROUTE_PLANS, build_road_network
 from beobot_drake.world.campus_meshes import write_campus_meshes
 from beobot_drake.world.campus_spec import Building, Campus, Look, Obstacle, Plaza, spec_round
 from beobot_drake.world.textures import stable_seed
-from beobot_drake.world.topological_map import TopologicalMap, topological_map_from_dict
+from beobot_drake.world.topological_map import TopologicalMap
+from beobot_drake.world.topological_map_file import topological_map_from_dict
 
 # One look per route segment (DESIGN.md "World": facade palette and height,
 # tree kind and spacing, road surface, flanks, edge marking).

@@ -21,11 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from beobot_drake.world.topological_map import (
-    TopologicalMap,
-    TopologicalMapError,
-    load_topological_map,
-)
+from beobot_drake.world.topological_map import TopologicalMap
+from beobot_drake.world.topological_map_file import TopologicalMapError, load_topological_map
 from beobot_drake.world.yaml_fields import FieldReader, WorldFileError
 
 CAMPUS_FORMAT = "beobot_campus/1"

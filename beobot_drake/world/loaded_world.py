@@ -12,7 +12,8 @@ from pathlib import Path
 from beobot_drake.models import model_path
 from beobot_drake.world.campus_spec import Campus, load_campus
 from beobot_drake.world.footprint_index import FootprintIndex
-from beobot_drake.world.topological_map import Route, TopologicalMap, load_topological_map
+from beobot_drake.world.topological_map import Route, TopologicalMap
+from beobot_drake.world.topological_map_file import load_topological_map
 
 # The scenario names the shipped campus by its checkout path, models/campus/campus.yaml.
 MODELS_DIR = "models"
