@@ -54,7 +54,9 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from beobot_drake.world.crowd import (
+from beobot_drake.world.crowd import CrowdModel
+from beobot_drake.world.crowd_snapshot import CrowdSnapshot
+from beobot_drake.world.crowd_state import (
     P_ACTIVE,
     P_X,
     P_Y,
@@ -65,9 +67,7 @@ from beobot_drake.world.crowd import (
     V_YAW,
     VEHICLE_HALF_LENGTH_M,
     VEHICLE_HALF_WIDTH_M,
-    CrowdModel,
 )
-from beobot_drake.world.crowd_snapshot import CrowdSnapshot
 from beobot_drake.world.world_config import CrowdConfig
 
 PERSON_HEIGHT_M = 1.7

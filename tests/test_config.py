@@ -46,6 +46,7 @@ def test_overlay_sets_nested_values_and_keeps_the_rest():
     ("station.drive.battery_initial=1.5", ["station.drive.battery_initial = 1.5", "[0, 1]"]),
     ("world.lighting=dusk", ["world.lighting = 'dusk'", "late_afternoon"]),
     ("crowd_model.pool_size=-1", ["crowd_model.pool_size = -1", ">= 0"]),
+    ("crowd_model.respawn_ring=0", ["crowd_model.respawn_ring = 0", "(0, 1]"]),
 ])
 def test_bad_overlay_names_key_and_value(item, fragments):
     with pytest.raises(ScenarioError) as err:

@@ -23,10 +23,14 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from beobot_drake.systems.crowd import CrowdSource
 from beobot_drake.world.crowd import (
-    EXIT_HYSTERESIS_M,
+    CrowdModel,
+    table1_density,
+)
+from beobot_drake.world.crowd_state import (
     P_ACTIVE,
     P_LEADER,
     P_MODE,
+    P_SPEED,
     P_X,
     P_Y,
     PERSON_RADIUS_M,
@@ -37,9 +41,6 @@ from beobot_drake.world.crowd import (
     V_Y,
     V_YAW,
     VEHICLE_HALF_LENGTH_M,
-    VEHICLE_YIELD_EXTRA_M,
-    CrowdModel,
-    table1_density,
 )
 from beobot_drake.world.world_config import CrowdConfig
 
@@ -67,7 +68,7 @@ def test_table1_density_and_bad_input():
     with pytest.raises(ValueError, match=r"roads\[1\] width"):
         CrowdModel([STRAIGHT[0], (np.zeros((2, 2)) + [[0, 0], [1, 0]], 0.0)], density_per_m=0.1)
     with pytest.raises(ValueError, match="crowd_model.pool_size"):
-        CrowdModel(STRAIGHT, density_per_m=0.1, pool_size=-1)
+        CrowdModel(STRAIGHT, CrowdConfig(pool_size=-1), density_per_m=0.1)
 
 
 @pytest.mark.parametrize("route,crowd", [("LIBR", "low"), ("PROF", "high"), ("LIBR", "high")])
@@ -78,7 +79,7 @@ def test_active_count_follows_density(route, crowd):
     for state, xy in drive(model, start, 1800):
         counts.append(model.people(state)[:, P_ACTIVE].sum())
         expected.append(min(model.pool_size, model.density_per_m
-                            * model.roads.length_within(xy, model.spawn_radius_m)))
+                            * model.roads.length_within(xy, model.config.spawn_radius_m)))
     # The robot crosses the junction: the expected count doubles and falls again.
     assert max(expected) > 1.5 * min(expected) or max(expected) == model.pool_size
     assert np.mean(counts) == pytest.approx(np.mean(expected), rel=0.08, abs=0.5)
@@ -108,7 +109,8 @@ def test_spawns_clear_of_robot_and_members_stay_in_radius():
         ppl = model.people(state)
         on = ppl[:, P_ACTIVE] > 0.5
         dist = np.hypot(ppl[:, P_X] - xy[0], ppl[:, P_Y] - xy[1])
-        assert np.all(dist[on] <= model.spawn_radius_m + EXIT_HYSTERESIS_M + 0.1)
+        reach = model.config.spawn_radius_m + model.config.exit_hysteresis_m
+        assert np.all(dist[on] <= reach + 0.1)
         if prev is not None:
             jumped = np.hypot(*(ppl[:, [P_X, P_Y]] - prev[:, [P_X, P_Y]]).T) > 0.5
             new = on & ((prev[:, P_ACTIVE] < 0.5) | jumped)
@@ -143,7 +145,8 @@ def test_walkers_turn_at_junctions_and_dead_ends_and_part_head_on():
     # An L: east along A to the corner at (20, 0), then north along B to its dead end.
     roads = [(np.array([[0.0, 0.0], [20.0, 0.0]]), 7.0),
              (np.array([[20.0, 0.0], [20.0, 30.0]]), 6.0)]
-    model = CrowdModel(roads, density_per_m=0.0, vehicle_pool_size=0, cross_rate_per_s=0.0)
+    model = CrowdModel(roads, CrowdConfig(vehicle_pool_size=0, cross_rate_per_s=0.0),
+                       density_per_m=0.0)
     state = model.place_person(model.initial_state(np.random.default_rng(0)), 0, [15.0, 0.5],
                                [1.3, 0.0])
     track = []
@@ -156,7 +159,8 @@ def test_walkers_turn_at_junctions_and_dead_ends_and_part_head_on():
     assert abs(track[450, 0] - 19.5) < 0.05 and abs(track[-1, 0] - 20.5) < 0.1
     assert track[-1, 1] < track[:, 1].max() - 5.0
     # Two people walking head-on along one line both step to their right.
-    model = CrowdModel(STRAIGHT, density_per_m=0.0, vehicle_pool_size=0, cross_rate_per_s=0.0)
+    model = CrowdModel(STRAIGHT, CrowdConfig(vehicle_pool_size=0, cross_rate_per_s=0.0),
+                       density_per_m=0.0)
     state = model.place_person(model.initial_state(np.random.default_rng(0)), 0, [5.0, 0.0],
                                [-1.3, 0.0])
     state = model.place_person(state, 1, [-5.0, 0.0], [1.3, 0.0])
@@ -171,7 +175,8 @@ def test_walkers_turn_at_junctions_and_dead_ends_and_part_head_on():
 
 def head_on(robot_speed, offset):
     """A lone person walking at the robot; (centre distances, lateral offsets) per step."""
-    model = CrowdModel(STRAIGHT, density_per_m=0.0, vehicle_pool_size=0, cross_rate_per_s=0.0)
+    model = CrowdModel(STRAIGHT, CrowdConfig(vehicle_pool_size=0, cross_rate_per_s=0.0),
+                       density_per_m=0.0)
     start = model.place_person(model.initial_state(np.random.default_rng(0)), 0,
                                [12.0, offset], [-1.3, 0.0])
     dist, lateral = [], []
@@ -198,8 +203,8 @@ def test_people_step_aside_late():
 
 
 def test_service_vehicle_keeps_edge_and_yields_to_a_waiting_robot():
-    model = CrowdModel(STRAIGHT, density_per_m=0.0, vehicle_density_per_m=0.05,
-                       vehicle_pool_size=1)
+    model = CrowdModel(STRAIGHT, CrowdConfig(vehicle_density_per_m=0.05, vehicle_pool_size=1),
+                       density_per_m=0.0)
     state = model.initial_state(np.random.default_rng(0), robot_xy=np.zeros(2))
     veh = model.vehicles(state)
     # A 7 m road: the 1.2 m wide cart keeps 0.3 m from the edge.
@@ -214,7 +219,7 @@ def test_service_vehicle_keeps_edge_and_yields_to_a_waiting_robot():
     # It stops short of the waiting robot, then backs off so the robot can pass.
     assert min(gaps) > 0.5
     assert veh[0, V_SPEED] <= 0.0
-    assert gaps[-1] > min(gaps) + 1.0 and gaps[-1] < 4.5 + VEHICLE_YIELD_EXTRA_M + 0.5
+    assert gaps[-1] > min(gaps) + 1.0 and gaps[-1] < 4.5 + model.config.vehicle_yield_extra_m + 0.5
 
 
 def camera_diagram(model):
@@ -287,3 +292,17 @@ def test_simulated_crowd_is_repeatable_and_stamped():
     assert np.array_equal(a, b)
     # The snapshot carries the time of the last update, within one period of now.
     assert t - CrowdConfig().update_period - 1e-9 < snap.stamp <= t
+
+
+
+def test_crowd_config_reaches_the_spawning():
+    """``speed_max``, a module constant before, bounds the walking speed people spawn with."""
+
+    def speeds(config: CrowdConfig) -> np.ndarray:
+        model = CrowdModel(CROSSROADS, config, density_per_m=0.36)
+        state = model.initial_state(np.random.default_rng(5), np.array([-60.0, 0.0]))
+        ppl = model.people(state)
+        return ppl[ppl[:, P_ACTIVE] > 0.5, P_SPEED]
+
+    assert len(speeds(CrowdConfig())) > 5 and speeds(CrowdConfig()).max() > 0.9
+    assert speeds(CrowdConfig(speed_max=0.9)).max() <= 0.9

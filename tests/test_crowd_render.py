@@ -40,7 +40,8 @@ from beobot_drake.systems.crowd import (
     CrowdSource,
     person_colours,
 )
-from beobot_drake.world.crowd import PERSON_RADIUS_M, CrowdModel
+from beobot_drake.world.crowd import CrowdModel
+from beobot_drake.world.crowd_state import PERSON_RADIUS_M
 from beobot_drake.world.world_config import CrowdConfig
 
 CAMERA_Z_M = 1.17
@@ -86,8 +87,8 @@ def add_crowd(found: dict):
     """Persons of ``PEOPLE`` from a ``CrowdSource``; ``found`` gets its SceneGraph inspector."""
 
     def add(builder, scene_graph):
-        model = CrowdModel([(np.array([[-100.0, 0.0], [100.0, 0.0]]), 7.0)], density_per_m=0.0,
-                           pool_size=POOL)
+        model = CrowdModel([(np.array([[-100.0, 0.0], [100.0, 0.0]]), 7.0)],
+                           CrowdConfig(pool_size=POOL), density_per_m=0.0)
         crowd = CrowdSource.AddToBuilder(builder, scene_graph=scene_graph, model=model,
                                          config=CrowdConfig(), seed=0)
         robot = builder.AddSystem(ConstantVectorSource(np.zeros(6)))

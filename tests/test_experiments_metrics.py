@@ -10,9 +10,11 @@ from beobot_drake.analysis.evaluation_samples import avoiding_windows, evaluatio
 from beobot_drake.analysis.localization_metrics import localization_error
 from beobot_drake.analysis.turn_metrics import turn_records
 from beobot_drake.config import Scenario
-from beobot_drake.world.crowd import P_ACTIVE, P_X, P_Y, CrowdModel
+from beobot_drake.world.crowd import CrowdModel
 from beobot_drake.world.crowd_proximity import CrowdProximityLog
+from beobot_drake.world.crowd_state import P_ACTIVE, P_X, P_Y
 from beobot_drake.world.loaded_world import load_world
+from beobot_drake.world.world_config import CrowdConfig
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +51,7 @@ def test_crowd_metrics_from_a_hand_log():
 
 def test_crowd_step_logs_people_in_the_robot_body_frame():
     roads = [(np.array([[0.0, 0.0], [100.0, 0.0]]), 7.0)]
-    model = CrowdModel(roads, density_per_m=0.0, pool_size=2, vehicle_pool_size=0)
+    model = CrowdModel(roads, CrowdConfig(pool_size=2, vehicle_pool_size=0), density_per_m=0.0)
     state = model.initial_state(np.random.default_rng(1), np.array([50.0, 0.0]))
     ppl = model.people(state)
     ppl[0, P_ACTIVE], ppl[0, P_X], ppl[0, P_Y] = 1.0, 50.0, 2.0

@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from beobot_drake.world.crowd import PERSON_RADIUS_M
 from beobot_drake.world.crowd_proximity import CrowdProximityLog
+from beobot_drake.world.crowd_state import PERSON_RADIUS_M
 from beobot_drake.world.topological_map import Route
 
 FOOTPRINT_HALF_M = (0.30, 0.30)
