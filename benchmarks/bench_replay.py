@@ -1,7 +1,7 @@
 """``beobot replay`` speed: simulated seconds of a recorded robot log per wall second.
 
 A replay plays a log's sensor messages through a fresh hardware loop with the
-navigation brain, as fast as it can (``hardware/record_replay.py``). The log
+navigation brain, as fast as it can (``apps/record_replay.py``). The log
 is recorded here first: the sim station as an LCM driver in lockstep with the
 hardware loop, on one ``memq://`` bus, camera off (as in
 tests/test_hardware_loop.py and tests/test_hardware_brain.py, whose
@@ -17,11 +17,11 @@ from pathlib import Path
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
+from beobot_drake.apps.record_replay import Recorder, replay_log
 from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
-from beobot_drake.hardware.record_replay import Recorder, replay_log
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.loaded_world import load_world

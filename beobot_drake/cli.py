@@ -123,8 +123,8 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_experiment_parsers(sub)
     _add_road_parsers(sub)
 
+    from beobot_drake.apps.deploy_cli import add_subcommands
     from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
-    from beobot_drake.hardware.deploy_cli import add_subcommands
 
     add_subcommands(sub, AddTrainedBrainToBuilder)
     return parser

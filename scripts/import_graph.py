@@ -31,7 +31,7 @@ LAYERS = {
     "algorithms": ("perception", "localization", "navigation", "world", "sensors", "plant",
                    "analysis", "datasets", "driver", "faults", "oracles", "experiments",
                    "hardware"),
-    "scenario": ("config", "vision_artifacts"),
+    "scenario": ("config", "scenario_loading", "vision_artifacts"),
     "systems": ("systems",),
     "diagrams": ("diagrams",),
     "apps": ("apps", "cli", "simulate_job", "training_job", "export_job"),

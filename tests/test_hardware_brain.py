@@ -29,6 +29,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.analysis.timing_report import timing_main
+from beobot_drake.apps.record_replay import Recorder
 from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
 from beobot_drake.cli import main as beobot
 from beobot_drake.config import Scenario
@@ -36,7 +37,6 @@ from beobot_drake.diagrams.hardware_loop import HardwareLoop, MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver, SimDriver
 from beobot_drake.hardware.converters import decode_motor_command
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
-from beobot_drake.hardware.record_replay import Recorder
 from beobot_drake.hardware.safety_messages import STATE_OK, STATE_STALE, WatchdogStatus
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import MotorCommand

@@ -13,13 +13,13 @@ import pytest
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
+from beobot_drake.apps.deploy_cli import add_subcommands
+from beobot_drake.apps.deploy_job import with_measured_latencies
+from beobot_drake.apps.record_replay import Recorder, log_origin_utime, replay_log
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.converters import decode_motor_command
-from beobot_drake.hardware.deploy_cli import add_subcommands
-from beobot_drake.hardware.deploy_job import with_measured_latencies
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
-from beobot_drake.hardware.record_replay import Recorder, log_origin_utime, replay_log
 from beobot_drake.messages import MotorCommand
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.simulate_job import make_simulator

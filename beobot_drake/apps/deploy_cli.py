@@ -122,7 +122,7 @@ def _need_brain(brain_factory: BrainFactory | None, command: str) -> BrainFactor
 
 
 def _deploy(args: argparse.Namespace, brain_factory: BrainFactory | None) -> int:
-    from beobot_drake.hardware.deploy_job import DeployOptions, deploy
+    from beobot_drake.apps.deploy_job import DeployOptions, deploy
 
     scenario, config = _setup(args)
     summary = deploy(scenario, _need_brain(brain_factory, "deploy"),
@@ -134,7 +134,7 @@ def _deploy(args: argparse.Namespace, brain_factory: BrainFactory | None) -> int
 def _driver(args: argparse.Namespace) -> int:
     scenario, config = _setup(args)
     if args.driver_kind == "sim":
-        from beobot_drake.hardware.drivers.sim import run_sim_driver
+        from beobot_drake.apps.sim_driver import run_sim_driver
 
         print(json.dumps(run_sim_driver(scenario, config, duration=args.duration,
                                         realtime_rate=args.realtime_rate), sort_keys=True))
@@ -175,7 +175,7 @@ def _driver(args: argparse.Namespace) -> int:
 
 
 def _record(args: argparse.Namespace) -> int:
-    from beobot_drake.hardware.record_replay import record
+    from beobot_drake.apps.record_replay import record
 
     _, config = _setup(args)
     n = record(config.lcm_url, args.log, duration=args.duration, overwrite=args.overwrite)
@@ -184,8 +184,8 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace, brain_factory: BrainFactory | None) -> int:
-    from beobot_drake.hardware.deploy_job import station_counts, write_schedule
-    from beobot_drake.hardware.record_replay import replay_log, replay_warnings
+    from beobot_drake.apps.deploy_job import station_counts, write_schedule
+    from beobot_drake.apps.record_replay import replay_log, replay_warnings
     from beobot_drake.world.loaded_world import load_world
 
     scenario, config = _setup(args)
