@@ -238,9 +238,10 @@ def _safety_stop(loop: ClosedLoop, root, t: float) -> str:
 
 def _ends_in_stop(faults: tuple[FaultSpec, ...], t: float, held_s: float,
                   speed: float) -> bool:
-    """A safety stop ends the run: held ``SAFE_STOP_HOLD_S``, at rest, no sensor fault due
-    to end later (that one may give the sensor back)."""
-    pending = any(f.port and math.isfinite(f.end) and f.end > t for f in faults)
+    """A safety stop ends the run: held ``SAFE_STOP_HOLD_S``, at rest, no sensor fault that
+    ended less than ``SAFE_STOP_HOLD_S`` ago or is due to end (it may give the sensor back)."""
+    pending = any(f.port and math.isfinite(f.end) and f.end + SAFE_STOP_HOLD_S > t
+                  for f in faults)
     return held_s >= SAFE_STOP_HOLD_S and abs(speed) < STOPPED_MPS and not pending
 
 
