@@ -17,6 +17,7 @@ noticed, the time in each watchdog state and the outcome.
 
 import contextlib
 import csv
+import dataclasses
 import json
 import math
 import resource
@@ -324,7 +325,7 @@ def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) ->
         "peak_rss_mb": facts["peak_rss_mb"],
         "worker_peak_rss_mb": facts["worker_peak_rss_mb"],
         "executor": facts["executor"], "parallel_modules": facts["parallel_modules"],
-        "waits": _waits(loop.trace),
+        "waits": {m: dataclasses.asdict(w) for m, w in loop.trace.waits().items()},
         "distance_m": m.distance_m, "avg_speed_mps": m.avg_speed_mps,
         "max_speed_mps": m.max_speed_mps, "route_length_m": loop.route.length,
         "progress_m": m.progress_m,
@@ -338,21 +339,9 @@ def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) ->
             {"time_s": round(e.time, 3), "other": e.other, "kind": e.kind,
              "robot_speed_mps": round(e.robot_speed, 3), "robot_at_fault": e.robot_at_fault}
             for e in clog.events],
-        "camera_frames": len(loop.trace.released("camera")),
-        "lrf_scans": len(loop.trace.released("lrf")),
+        "camera_frames": loop.trace.released_count("camera"),
+        "lrf_scans": loop.trace.released_count("lrf"),
     }
-
-
-def _waits(trace) -> dict[str, dict[str, float]]:
-    """Per module: how often and how long (wall s) the simulator waited for its computes."""
-    out: dict[str, dict[str, float]] = {}
-    for r in trace.rows:
-        if r.wait_s > 0.0:
-            w = out.setdefault(r.module, {"count": 0, "total_s": 0.0, "max_s": 0.0})
-            w["count"] += 1
-            w["total_s"] += r.wait_s
-            w["max_s"] = max(w["max_s"], r.wait_s)
-    return out
 
 
 def _collision_xy(loop: ClosedLoop, log: np.ndarray) -> np.ndarray:
@@ -453,7 +442,8 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
             scenario, world, meshcat=meshcat, artifacts=artifacts,
             frames=dashboard_window(scenario, options.frames, options.video),
             frames_dir=frames_dir(stage.path, options.frames),
-            record_streams=needs_streams(options.exports))
+            record_streams=needs_streams(options.exports),
+            trace_path=stage.path / "trace.csv")
         _apply_overruns(loop, faults)
         if options.graphviz:
             write_graphviz(loop.diagram, Path(options.graphviz))

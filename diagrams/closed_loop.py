@@ -60,17 +60,20 @@ def MakeClosedLoop(scenario: Scenario, world: LoadedWorld, *,
                    artifacts: VisionArtifacts | None = None,
                    frames: tuple[float, float] | None = None,
                    frames_dir: Path | None = None,
-                   record_streams: bool = False) -> ClosedLoop:
+                   record_streams: bool = False,
+                   trace_path: Path | None = None) -> ClosedLoop:
     """Validate the schedule, build the station and connect the driver or the brain.
 
     For the brain, ``frames`` = (t0, t1) records dashboard and local-map PNGs
     (Figs. 11, 13, 16) into ``frames_dir``, and ``meshcat`` also shows the
     local map, paths and particles. ``record_streams`` adds a
     ``StreamRecorder`` of the sensor and brain messages (for exports).
+    With ``trace_path`` the timing trace streams to that CSV as the run goes
+    (``TimingTrace``), so a long run's memory stays flat.
     """
     schedule = scenario_schedule(scenario)
     route = world.route(scenario.route)
-    trace = TimingTrace()
+    trace = TimingTrace(trace_path)
     station = MakeSimStation(scenario, world, trace=trace, meshcat=meshcat)
     b = DiagramBuilder()
     st = b.AddSystem(station.diagram)

@@ -1,7 +1,8 @@
 """Ground truth of the sim station, for evaluation only (never wired to the brain).
 
 ``GroundTruthLog`` samples it at a fixed rate into a side log for the
-summary metrics (§4: distance, speed, lateral deviation, localization error).
+summary metrics (§4: distance, speed, lateral deviation, localization error),
+spooled to a temporary file so that a long run's memory stays flat (issue 14).
 """
 
 import math
@@ -11,6 +12,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from beobot_drake.messages import GroundTruth
+from beobot_drake.row_spool import RowSpool
 
 
 def ground_truth_from_state(t: float, x: np.ndarray) -> GroundTruth:
@@ -52,14 +54,14 @@ class GroundTruthLog(LeafSystem):
         super().__init__()
         self.set_name("ground_truth_log")
         self._state = self.DeclareVectorInputPort("robot_state", 6)
-        self.rows: list[tuple[float, float, float, float, float, float]] = []
+        self._rows = RowSpool(6)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._sample)
 
     def _sample(self, context) -> EventStatus:
         g = ground_truth_from_state(context.get_time(), self._state.Eval(context))
-        self.rows.append((g.stamp, g.x, g.y, g.yaw, g.v, g.omega))
+        self._rows.append((g.stamp, g.x, g.y, g.yaw, g.v, g.omega))
         return EventStatus.Succeeded()
 
     def array(self) -> np.ndarray:
         """(N, 6) samples: t, x, y, yaw, v, omega."""
-        return np.asarray(self.rows, dtype=float).reshape(-1, 6)
+        return self._rows.array()
