@@ -2,7 +2,7 @@
 
 Every frame, each tracked line is searched for in the new edge map by
 shifting the columns of its bottom point and horizon support point by
-+-10 px at 2 px spacing (121 hypotheses, ``road_lines.search_line``). Lines
++-10 px at 2 px spacing (121 hypotheses, ``road_lines.search_lines``). Lines
 found by the full pipeline arrive late (40 ms, Fig. 10): they are projected
 forward through the frames that arrived while it ran (the edge maps kept in
 the tracker state, newer than the result's stamp) before they join the
@@ -41,8 +41,9 @@ from beobot_drake.perception.road.road_config import (
 )
 from beobot_drake.perception.road.road_lines import (
     line_fitness,
+    line_fitnesses,
     recognize_road,
-    snap_line,
+    snap_lines,
     x_at_row,
 )
 from beobot_drake.perception.road.road_messages import EdgeMap, RoadLines
@@ -90,16 +91,17 @@ class LineTracker:
         self._lines = lines
 
     def follow(self, edge_map: EdgeMap,
-               points: np.ndarray) -> tuple[np.ndarray, float] | None:
-        """A line searched for in one edge map: (new points, fitness), None if it left the image."""
-        found = snap_line(edge_map, points, self._geo.support_row, self._lines, self._cfg)
-        if found is None:
-            return None
-        return found, line_fitness(edge_map, found, self._lines, self._geo.horizon_row)
+               lines: np.ndarray) -> list[tuple[np.ndarray, float] | None]:
+        """Lines (K, 4) searched for in one edge map, all at once: per line (new points,
+        fitness), None if it left the image."""
+        found = snap_lines(edge_map, lines, self._geo.support_row, self._lines, self._cfg)
+        kept = [p for p in found if p is not None]
+        scores = iter(line_fitnesses(edge_map, np.array(kept).reshape(-1, 4), self._lines,
+                                     self._geo.horizon_row))
+        return [None if p is None else (p, float(next(scores))) for p in found]
 
-    def _update(self, track: Track, edge_map: EdgeMap) -> Track | None:
+    def _update(self, track: Track, found: tuple[np.ndarray, float] | None) -> Track | None:
         cfg = self._cfg
-        found = self.follow(edge_map, track.points)
         if found is None:
             return None
         points, score = found
@@ -123,7 +125,7 @@ class LineTracker:
             return points, line_fitness(current, points, self._lines, self._geo.horizon_row)
         found = None
         for em in newer:
-            found = self.follow(em, points)
+            found = self.follow(em, points[None, :])[0]
             if found is None:
                 return None
             points = found[0]
@@ -162,8 +164,9 @@ class LineTracker:
         maps = state.edge_maps
         if not maps or edge_map.stamp > maps[-1].stamp:  # a repeated frame is kept once
             maps = (maps + (edge_map,))[-cfg.edge_buffer:]
-        tracks = [u for t in state.tracks
-                  if (u := self._update(t, edge_map)) is not None]
+        followed = self.follow(edge_map, np.array([t.points for t in state.tracks]).reshape(-1, 4))
+        tracks = [u for t, found in zip(state.tracks, followed, strict=True)
+                  if (u := self._update(t, found)) is not None]
         next_id, full_stamp, full_vp = state.next_id, state.full_stamp, state.full_vp
         if full is not None and full.stamp > state.full_stamp:
             next_id = self._add_detections(tracks, next_id, full, maps)
