@@ -11,13 +11,16 @@ preset on these roads.
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from beobot_drake.cli import main
 from beobot_drake.diagrams.pose_renderer import PoseRenderer
 from beobot_drake.messages import Image, ImuReading
+from beobot_drake.perception.road.camera_calibration import load_camera_calibration
 from beobot_drake.perception.road.edges import compute_edge_map
 from beobot_drake.perception.road.line_tracker import track_sequence
 from beobot_drake.perception.road.road_config import HeadingConfig, RoadConfig
@@ -205,3 +208,40 @@ def test_road_modules_run_at_fig10_rates_and_estimate_the_road(world, renderer) 
     assert estimate.value.valid
     assert abs(math.degrees(estimate.value.road_direction - road_dir)) < 1.0
     assert estimate.source_dict().keys() == {"camera_image", "imu"}
+
+
+# ---- beobot calibrate-camera on a rendered clip ---------------------------------------
+
+# The sim camera is level at its §4 mount: its horizon is the principal row.
+SIM_HORIZON_ROW = CY
+# Measured 119.26 on 169 frames 6 m apart (MAD 0.69 px): Canny's 7x7 Sobel widens a
+# thin far edge, which lifts the crossing a little (the synthetic clips show the same).
+CALIBRATION_TOL_PX = 1.0
+
+
+def test_calibrate_camera_recovers_the_sim_cameras_horizon(world, renderer, tmp_path) -> None:
+    """``beobot calibrate-camera`` on a folder of campus frames from the straight stretches of
+    all three routes (lateral and yaw wander as a driven clip has) writes a camera YAML whose
+    horizon is the sim camera's and whose pitch is level."""
+    clip = tmp_path / "clip"
+    clip.mkdir()
+    k = 0
+    for name in ("LIBR", "PROF", "ATHL"):
+        route = world.route(name)
+        for a, b in straight_stretches(route):
+            for s in np.arange(a, b, 12.0):
+                lat = 0.15 * route.width_at(float(s)) * math.sin(k)
+                x, y, yaw, _ = pose(route, float(s), lat, math.radians(4.0 * math.cos(k)))
+                rgb = renderer.render(x, y, yaw)
+                cv2.imwrite(str(clip / f"frame{k:03d}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+                k += 1
+    assert k >= 60, f"only {k} frames on the straight stretches"
+    out = tmp_path / "cam.yaml"
+    assert main(["calibrate-camera", str(clip), "--out", str(out)]) == 0
+    cal = load_camera_calibration(out)
+    print(f"\n{k} rendered frames: horizon {cal.horizon_work():.2f} (true {SIM_HORIZON_ROW}), "
+          f"pitch {cal.pitch():+.3f} deg, {cal.calibration['frames_used']} frames used, "
+          f"MAD {cal.calibration['mad_px']} px")
+    assert abs(cal.horizon_work() - SIM_HORIZON_ROW) <= CALIBRATION_TOL_PX
+    assert abs(cal.pitch()) <= math.degrees(math.atan(CALIBRATION_TOL_PX / FX))
+    assert cal.calibration["frames_used"] >= 0.5 * k
