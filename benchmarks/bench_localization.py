@@ -14,9 +14,8 @@ import numpy as np
 
 from beobot_drake.localization.localization_config import MclConfig, OdometryConfig
 from beobot_drake.localization.mcl import TopologicalMcl
-from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
 from beobot_drake.localization.odometry_filter import OdometryFilter, OdometryState
-from beobot_drake.messages import EncoderReading, ImuReading
+from beobot_drake.messages import EncoderReading, ImuReading, LandmarkMatch, SegmentLikelihood
 from beobot_drake.world.loaded_world import load_world
 
 

@@ -12,7 +12,7 @@ import math
 from pydrake.common.value import Value
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from beobot_drake.localization.observations import LandmarkMatch
+from beobot_drake.messages import LandmarkMatch
 from beobot_drake.systems.port_values import read_input
 
 

@@ -28,8 +28,7 @@ from beobot_drake.analysis.dashboard import (
     segment_mass,
 )
 from beobot_drake.analysis.map_figure import draw_local_map
-from beobot_drake.localization.observations import LandmarkMatch
-from beobot_drake.messages import Image
+from beobot_drake.messages import Image, LandmarkMatch
 from beobot_drake.navigation.planner_config import RobotConfig
 from beobot_drake.perception.feature_maps import small_image
 from beobot_drake.perception.features_config import FeaturesConfig

@@ -28,8 +28,7 @@ return at once. A found match takes the declared ~3 s latency.
 
 import math
 
-from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
-from beobot_drake.messages import LocationEstimate, Odometry
+from beobot_drake.messages import LandmarkMatch, LocationEstimate, Odometry, SegmentLikelihood
 from beobot_drake.perception.landmark_config import LandmarkConfig
 from beobot_drake.perception.landmark_database import LandmarkDatabase
 from beobot_drake.perception.landmark_matcher import match_landmark

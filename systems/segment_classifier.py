@@ -8,7 +8,7 @@ Nothing is published before the first features arrive. The classifier is a
 trained ``perception.segment_classifier.SegmentClassifier``.
 """
 
-from beobot_drake.localization.observations import SegmentLikelihood
+from beobot_drake.messages import SegmentLikelihood
 from beobot_drake.perception.segment_classifier import SegmentClassifier
 from beobot_drake.perception.visual_features import VisualFeatures
 from beobot_drake.systems.timed import TimedModule

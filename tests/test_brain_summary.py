@@ -10,7 +10,8 @@ from beobot_drake.analysis.localization_metrics import (
     landmark_match_errors,
     write_landmark_matches,
 )
-from beobot_drake.localization.observations import LandmarkMatch, match_arc_length
+from beobot_drake.localization.observations import match_arc_length
+from beobot_drake.messages import LandmarkMatch
 from beobot_drake.world.topological_map import Route
 
 

@@ -22,8 +22,7 @@ from beobot_drake.diagrams.module_registry import scenario_schedule
 from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.diagrams.sim_station import MakeSimStation
 from beobot_drake.diagrams.visualization import AddNavigationVisuals
-from beobot_drake.localization.observations import SegmentLikelihood
-from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate
+from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate, SegmentLikelihood
 from beobot_drake.navigation.local_map import UNKNOWN, LocalMap
 from beobot_drake.navigation.path_planner import PlanDebug
 from beobot_drake.perception.road.road_messages import RoadLines

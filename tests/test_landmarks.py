@@ -15,8 +15,13 @@ from pydrake.common.value import Value
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.diagrams.pose_renderer import PoseRenderer
-from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
-from beobot_drake.messages import LocationEstimate, Odometry, Stamped
+from beobot_drake.messages import (
+    LandmarkMatch,
+    LocationEstimate,
+    Odometry,
+    SegmentLikelihood,
+    Stamped,
+)
 from beobot_drake.perception.features_config import FeaturesConfig
 from beobot_drake.perception.front_end import compute_visual_features
 from beobot_drake.perception.landmark_config import LandmarkConfig, SiftConfig

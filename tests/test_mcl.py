@@ -23,8 +23,7 @@ from pydrake.systems.primitives import ConstantValueSource
 
 from beobot_drake.localization.localization_config import MclConfig
 from beobot_drake.localization.mcl import Particles, TopologicalMcl
-from beobot_drake.localization.observations import LandmarkMatch, SegmentLikelihood
-from beobot_drake.messages import Odometry
+from beobot_drake.messages import LandmarkMatch, Odometry, SegmentLikelihood
 from beobot_drake.systems.mcl import MonteCarloLocalizer
 from beobot_drake.timing_config import periodic
 from beobot_drake.world.loaded_world import LoadedWorld

@@ -28,7 +28,7 @@ from beobot_drake.analysis.localization_metrics import (
     landmark_match_errors,
     localization_error,
 )
-from beobot_drake.localization.observations import LandmarkMatch
+from beobot_drake.messages import LandmarkMatch
 from beobot_drake.world.topological_map import Route, TopologicalMap
 
 # A match this far from the truth is beyond the simulated goal's 3 m maximum.

@@ -29,8 +29,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from beobot_drake.analysis.map_figure import CYAN, plan_axes
 from beobot_drake.analysis.road_overlay import draw_road_overlay
-from beobot_drake.localization.observations import SegmentLikelihood
-from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate
+from beobot_drake.messages import GroundTruth, LocationEstimate, RoadEstimate, SegmentLikelihood
 from beobot_drake.navigation.local_map import LocalMap
 from beobot_drake.navigation.path_planner import PlanDebug
 from beobot_drake.navigation.planner_config import RobotConfig

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from beobot_drake.localization.observations import LandmarkMatch, match_arc_length
+from beobot_drake.localization.observations import match_arc_length
+from beobot_drake.messages import LandmarkMatch
 from beobot_drake.world.topological_map import Route, TopologicalMap
 
 WINDOW = 30

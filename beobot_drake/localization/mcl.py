@@ -78,13 +78,9 @@ import numpy as np
 from scipy.special import erfc
 
 from beobot_drake.localization.localization_config import MclConfig, validate_mcl_config
-from beobot_drake.localization.observations import (
-    LandmarkMatch,
-    SegmentLikelihood,
-    match_arc_length,
-)
+from beobot_drake.localization.observations import match_arc_length
 from beobot_drake.localization.odometry_filter import longitudinal_motion
-from beobot_drake.messages import Immutable, LocationEstimate
+from beobot_drake.messages import Immutable, LandmarkMatch, LocationEstimate, SegmentLikelihood
 from beobot_drake.world.topological_map import Route
 
 

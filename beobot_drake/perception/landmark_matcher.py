@@ -23,8 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beobot_drake.localization.observations import SegmentLikelihood
-from beobot_drake.messages import LocationEstimate
+from beobot_drake.messages import LocationEstimate, SegmentLikelihood
 from beobot_drake.perception.landmark_config import LandmarkConfig
 from beobot_drake.perception.landmark_database import LandmarkDatabase
 from beobot_drake.perception.region_keypoints import (
