@@ -32,6 +32,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction,
     dep.add_argument("--duration", type=float, default=0.0,
                      help="stop after this many seconds (default: scenario.duration, else Ctrl-C)")
     dep.add_argument("--out", default="out/deploy", help="output directory (default out/deploy)")
+    _camera_arg(dep)
     dep.set_defaults(handler=_guarded(lambda a: _deploy(a, brain_factory)))
 
     drv = subparsers.add_parser("driver", help="bridge one device to LCM")
@@ -76,6 +77,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction,
     rep.add_argument("log", help="LCM log file (from beobot record)")
     _scenario_args(rep)
     rep.add_argument("--out", default="out/replay", help="output directory (default out/replay)")
+    _camera_arg(rep)
     rep.set_defaults(handler=_guarded(lambda a: _replay(a, brain_factory)))
 
 
@@ -83,6 +85,12 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", help="scenario YAML (defaults: the paper's values)")
     p.add_argument("--set", dest="overlays", action="append", default=[], metavar="KEY=VALUE",
                    help="override one scenario value")
+
+
+def _camera_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--camera", metavar="cam.yaml",
+                   help="camera YAML from calibrate-camera: its horizon row is the road "
+                        "modules' (default: hardware.camera_calibration)")
 
 
 def _lcm_arg(p: argparse.ArgumentParser) -> None:
@@ -101,11 +109,13 @@ def _guarded(handler: Handler) -> Handler:
 
 
 def _setup(args: argparse.Namespace) -> tuple[Scenario, HardwareConfig]:
-    """The scenario and its ``hardware`` settings, ``--lcm-url`` applied."""
+    """The scenario and its ``hardware`` settings, ``--lcm-url`` and ``--camera`` applied."""
     scenario = load_scenario(getattr(args, "scenario", None), getattr(args, "overlays", []))
     config = scenario.hardware
     if getattr(args, "lcm_url", None):
         config = dataclasses.replace(config, lcm_url=args.lcm_url)
+    if getattr(args, "camera", None):
+        config = dataclasses.replace(config, camera_calibration=args.camera)
     return scenario, config
 
 

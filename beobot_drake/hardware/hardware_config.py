@@ -123,6 +123,10 @@ class HardwareConfig:
     low_hokuyo: HokuyoConfig = field(default_factory=lambda: HokuyoConfig(
         host="192.168.0.11", range_max=10.0))
     serial: SerialConfig = field(default_factory=SerialConfig)
+    # The camera YAML from ``beobot calibrate-camera`` (README "Calibrate a new robot's
+    # camera"), or "" for road.geometry.horizon_row as configured: its horizon row is the
+    # road modules' on the hardware path (``beobot deploy --camera`` sets it).
+    camera_calibration: str = ""
 
 
 def validate_hardware(c: HardwareConfig, source: str = "hardware") -> None:
