@@ -11,6 +11,9 @@ real types in the dataclass fields.
 
 from dataclasses import dataclass, field
 
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+
 from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.localization.localization_config import MclConfig, OdometryConfig
@@ -68,6 +71,17 @@ class SimConfig:
     executor: str = "inline"
     compute_threads: int = 6
     parallel_min_latency: float = 0.004
+
+    def simulator_config(self) -> SimulatorConfig:
+        """Drake's ``SimulatorConfig`` for these settings (error-controlled, as fast as it can)."""
+        return SimulatorConfig(integration_scheme=self.integrator, max_step_size=self.max_step,
+                               accuracy=self.accuracy, use_error_control=True,
+                               target_realtime_rate=0.0, publish_every_time_step=False)
+
+    @staticmethod
+    def plant_config() -> MultibodyPlantConfig:
+        """The station plant: continuous (``time_step`` 0), driven by the wheelchair forces."""
+        return MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation="")
 
 
 @dataclass

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, System
 from tqdm import tqdm
 
@@ -107,10 +107,7 @@ def start_pose(loop: ClosedLoop, scenario: Scenario) -> tuple[float, float, floa
 
 def make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
     sim = Simulator(loop.diagram)
-    ApplySimulatorConfig(SimulatorConfig(
-        integration_scheme=scenario.sim.integrator, max_step_size=scenario.sim.max_step,
-        accuracy=scenario.sim.accuracy, use_error_control=True,
-        target_realtime_rate=0.0, publish_every_time_step=False), sim)
+    ApplySimulatorConfig(scenario.sim.simulator_config(), sim)
     plant = loop.station.handles.body.GetParentPlant()
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
     set_start_pose(plant, ctx, *start_pose(loop, scenario))

@@ -18,11 +18,11 @@ execution").
 from __future__ import annotations
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from beobot_drake.config import Scenario
+from beobot_drake.config import Scenario, SimConfig
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
 from beobot_drake.diagrams.robot import AddBeobot, camera_mount, set_start_pose
 from beobot_drake.plant.drive_config import DriveConfig
@@ -50,8 +50,7 @@ class PoseRenderer:
                  shadows: bool = False, drive: DriveConfig | None = None) -> None:
         cam = camera or CameraConfig()
         b = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlant(
-            MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation=""), b)
+        plant, scene_graph = AddMultibodyPlant(SimConfig.plant_config(), b)
         handles = AddBeobot(plant, scene_graph, drive)
         AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
                          shadows=shadows, renderer_name=_RENDERER)

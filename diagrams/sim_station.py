@@ -40,7 +40,7 @@ from pydrake.geometry import (
     MeshcatVisualizerParams,
     Role,
 )
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from beobot_drake.config import Scenario
@@ -119,8 +119,7 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     b = DiagramBuilder()
     # Faults, sensor gates and the watchdog (issue 14): diagrams/station_safety.py.
     safety = StationSafety(b, scenario)
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation=""), b)
+    plant, scene_graph = AddMultibodyPlant(scenario.sim.plant_config(), b)
     handles = AddBeobot(plant, scene_graph, st.drive)
     lighting = lighting_or_table1(scenario.world.lighting, scenario.route, scenario.crowd)
     campus = AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,

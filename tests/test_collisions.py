@@ -17,7 +17,7 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantValueSource
 
@@ -132,9 +132,7 @@ def _run(v: float, boxes: list[tuple[float, float]], person_x0: float | None = N
                                             handles=handles, log=log,
                                             period=sim_cfg.collision_period)
     simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(SimulatorConfig(
-        integration_scheme=sim_cfg.integrator, max_step_size=sim_cfg.max_step,
-        accuracy=sim_cfg.accuracy), simulator)
+    ApplySimulatorConfig(sim_cfg.simulator_config(), simulator)
     simulator.AdvanceTo(duration)
     counts = monitor.GetOutputPort("collision_counts").Eval(
         monitor.GetMyContextFromRoot(simulator.get_context()))

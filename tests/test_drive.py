@@ -100,9 +100,7 @@ class Rig:
             ConstantValueSource(AbstractValue.Make(MotorCommand(0.0, v, omega))))
         builder.Connect(source.get_output_port(), self.drive.GetInputPort("motor_command"))
         self.simulator = Simulator(builder.Build())
-        ApplySimulatorConfig(SimulatorConfig(
-            integration_scheme=sim_cfg.integrator, max_step_size=sim_cfg.max_step,
-            accuracy=sim_cfg.accuracy), self.simulator)
+        ApplySimulatorConfig(sim_cfg.simulator_config(), self.simulator)
         self.root = self.simulator.get_mutable_context()
         self.plant_context = self.plant.GetMyContextFromRoot(self.root)
         self.drive_context = self.drive.GetMyContextFromRoot(self.root)
