@@ -18,12 +18,12 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.apps.record_replay import Recorder, replay_log
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.loaded_world import load_world
 
 TARGET_SPEEDUP = 2.0

@@ -22,10 +22,10 @@ import statistics
 import subprocess
 import sys
 
+from beobot_drake.apps.simulate_job import needs_artifacts, run_loop
 from beobot_drake.apps.training_job import ensure_artifacts
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import needs_artifacts, run_loop
 from beobot_drake.world.loaded_world import load_world
 
 

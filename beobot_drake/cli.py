@@ -164,7 +164,7 @@ def _command(argv: list[str]) -> int:
 
             print(format_schedule(list(scenario_schedule(scenario).values())))
             return 0
-        from beobot_drake.simulate_job import SimulateOptions, simulate
+        from beobot_drake.apps.simulate_job import SimulateOptions, simulate
 
         summary = simulate(scenario, SimulateOptions(
             out=args.out, meshcat=args.meshcat, meshcat_host=args.meshcat_host,

@@ -14,11 +14,11 @@ import json
 
 import numpy as np
 
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.apps.training_job import ensure_artifacts
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.diagrams.robot import set_start_pose
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.loaded_world import load_world
 
 HOLD_S = 3.0

@@ -10,9 +10,9 @@ import argparse
 
 import numpy as np
 
+from beobot_drake.apps.simulate_job import run_loop
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import run_loop
 from beobot_drake.world.loaded_world import load_world
 
 

@@ -34,7 +34,7 @@ LAYERS = {
     "scenario": ("config", "scenario_loading", "vision_artifacts"),
     "systems": ("systems",),
     "diagrams": ("diagrams",),
-    "apps": ("apps", "cli", "simulate_job", "training_job", "export_job"),
+    "apps": ("apps", "cli"),
 }
 RANK = {name: i for i, name in enumerate(("base", *LAYERS))}
 

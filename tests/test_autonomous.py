@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.topological_map import wrap_angle
 
 BASE = ["driver=autonomous", "oracles=[road,location]", "station.camera.enabled=false",

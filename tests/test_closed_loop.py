@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from beobot_drake.apps.simulate_job import make_simulator, run_loop
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator, run_loop
 from beobot_drake.station_ports import STATION_PORTS
 
 # These tests exercise the station and the manual driver alone.

@@ -14,9 +14,9 @@ import json
 
 import pytest
 
+from beobot_drake.apps.simulate_job import SimulateOptions, simulate
 from beobot_drake.cli import main
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import SimulateOptions, simulate
 
 BASE = ["driver=autonomous", "route=ATHL", "crowd_model.density_per_m=1e-9",
         "crowd_model.vehicle_pool_size=0"]

@@ -30,6 +30,7 @@ from pydrake.systems.analysis import Simulator
 
 from beobot_drake.analysis.timing_report import timing_main
 from beobot_drake.apps.record_replay import Recorder
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
 from beobot_drake.cli import main as beobot
 from beobot_drake.config import Scenario
@@ -41,7 +42,6 @@ from beobot_drake.hardware.safety_messages import STATE_OK, STATE_STALE, Watchdo
 from beobot_drake.hardware.status_codec import decode_status
 from beobot_drake.messages import MotorCommand
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator
 
 OVERLAYS = ["driver=autonomous", "station.camera.enabled=false", "route=ATHL", "crowd=low",
             "random_seed=2"]

@@ -16,13 +16,13 @@ from pydrake.systems.analysis import Simulator
 from beobot_drake.apps.deploy_cli import add_subcommands
 from beobot_drake.apps.deploy_job import with_measured_latencies
 from beobot_drake.apps.record_replay import Recorder, log_origin_utime, replay_log
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.converters import decode_motor_command
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.messages import MotorCommand
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_config import periodic
 

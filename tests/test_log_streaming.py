@@ -18,9 +18,9 @@ from pydrake.systems.framework import DiagramBuilder
 
 from beobot_drake import timing_trace
 from beobot_drake.analysis.trace_io import load_trace
+from beobot_drake.apps.simulate_job import SimulateOptions, simulate
 from beobot_drake.row_spool import RowSpool
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import SimulateOptions, simulate
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_config import Latency, Timing
 from beobot_drake.timing_trace import TimingTrace, TraceRow

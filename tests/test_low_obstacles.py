@@ -15,9 +15,9 @@ import math
 
 import pytest
 
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.campus_spec import Obstacle
 from beobot_drake.world.footprint_index import FootprintIndex
 from beobot_drake.world.loaded_world import LoadedWorld

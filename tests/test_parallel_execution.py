@@ -23,10 +23,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from beobot_drake.analysis.timing import waits
 from beobot_drake.analysis.trace_io import load_trace
+from beobot_drake.apps.simulate_job import SimulateOptions, make_simulator, simulate
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.diagrams.render_process import RenderProcess
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import SimulateOptions, make_simulator, simulate
 from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.systems.timed import TimedModule, attach_pool
 from beobot_drake.timing_config import Latency, Timing

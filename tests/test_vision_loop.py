@@ -8,10 +8,10 @@ built into a temporary cache, as ``beobot train`` would.
 
 import pytest
 
+from beobot_drake.apps.simulate_job import _summary, run_loop
 from beobot_drake.apps.training_job import ensure_artifacts
 from beobot_drake.diagrams.closed_loop import MakeClosedLoop
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.simulate_job import _summary, run_loop
 from beobot_drake.vision_artifacts import artifacts_dir
 
 VISION_RUN = ["driver=autonomous", "route=ATHL", "duration=30", "random_seed=3",

@@ -78,8 +78,8 @@ def train_first(scenarios: list[Scenario], progress: bool) -> None:
     per cache however many processes ask), but here the training has a progress
     bar and a failure stops the command before it queues runs that cannot work.
     """
+    from beobot_drake.apps.simulate_job import needs_artifacts
     from beobot_drake.apps.training_job import ensure_artifacts
-    from beobot_drake.simulate_job import needs_artifacts
     from beobot_drake.vision_artifacts import artifacts_dir
     from beobot_drake.world.loaded_world import load_world
 

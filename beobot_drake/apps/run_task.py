@@ -56,8 +56,8 @@ def run_task(task: RunTask) -> TaskOutcome:
     folder.mkdir(parents=True, exist_ok=True)
     clear_failure(folder)
     try:
+        from beobot_drake.apps.simulate_job import SimulateOptions, simulate
         from beobot_drake.experiments.run_timing import trace_timing
-        from beobot_drake.simulate_job import SimulateOptions, simulate
 
         scenario = scenario_from_yaml(task.scenario_yaml, f"task {task.key}")
         # simulate prints its summary; keep it with the run, off the progress bar.

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import time
 
+from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.hardware.station_clock import StationClock
-from beobot_drake.simulate_job import make_simulator
 from beobot_drake.world.loaded_world import load_world
 
 CHUNK_S = 0.5
