@@ -132,7 +132,8 @@ def check_scan_bounds(scan: LaserScan, *, num_beams: int, range_min: float, rang
     """
     r = _ranges(scan, num_beams, _finite_field(scan, "angle_increment"))
     tol = 1e-6 * max(1.0, range_max)
-    if not (range_min - tol <= float(scan.range_min) and float(scan.range_max) <= range_max + tol):
+    scan_min, scan_max = _finite_field(scan, "range_min"), _finite_field(scan, "range_max")
+    if not (range_min - tol <= scan_min and scan_max <= range_max + tol):
         raise ScanError(f"laser_scan.range_min/range_max: ({scan.range_min!r}, "
                         f"{scan.range_max!r}) outside the device's ({range_min}, {range_max})")
     finite = np.isfinite(r)

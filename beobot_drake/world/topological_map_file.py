@@ -99,7 +99,7 @@ def _build_route(name: str, start: str, goal: str, seg_ids: list[str], m_nodes: 
 def _require_known(rd: FieldReader, refs: dict[str, str], known: dict, what: str) -> None:
     """Raise naming the field of the first reference to an undefined ``what``."""
     for field_path, ref in refs.items():
-        if ref not in known:
+        if not isinstance(ref, str) or ref not in known:
             raise rd.fail(field_path, ref, f"unknown {what}")
 
 

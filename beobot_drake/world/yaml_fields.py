@@ -35,7 +35,9 @@ class FieldReader:
         if not path.is_file():
             raise self.error(f"{self.source}: file not found")
         try:
-            data = yaml.load(path.read_text(), Loader=_LOADER)
+            data = yaml.load(path.read_text(encoding="utf-8"), Loader=_LOADER)
+        except UnicodeDecodeError as err:
+            raise self.error(f"{self.source}: not UTF-8 text: {err}") from None
         except yaml.YAMLError as err:
             raise self.error(f"{self.source}: malformed YAML: {err}") from None
         if not isinstance(data, dict):
