@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: run test bench replay-check lint clean
+.PHONY: run test bench soak replay-check lint clean
 
 $(STAMP): pyproject.toml scripts/ensure_system_libs.sh
 	./scripts/ensure_system_libs.sh
@@ -25,6 +25,14 @@ test: $(STAMP)
 
 bench: $(STAMP) replay-check
 	$(BIN)/python -m benchmarks.run --out $(OUT)/bench.json
+
+# Issue 14 §5, not in `make test`: the 10 km soak (full-route laps cycling LIBR, PROF, ATHL,
+# the paper's 10.11 km; hours of wall time) must finish every lap with no error and flat
+# memory (RSS per lap in OUT/soak/soak.json); the crowd stress runs laps in twice Table I's
+# high-crowd density and must end with 0 at-fault collisions (the robot may wait).
+soak: $(STAMP)
+	$(BIN)/beobot soak --distance 10000 --no-progress --out $(OUT)/soak
+	$(BIN)/beobot soak --distance 1500 --crowd-factor 2 --no-progress --out $(OUT)/crowd_stress
 
 # The Meshcat replay opened in a real browser (Debian's Chromium, installed here if
 # missing: about 75 s, too long for every CI run) must show the campus and the robot.

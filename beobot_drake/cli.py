@@ -6,6 +6,7 @@ Subcommands:
 - ``timing``: data age, end-to-end chains and timeline charts from a trace;
 - ``train``: the training drive that builds the vision artifacts (§4.1);
 - ``evaluate``, ``sweep``: experiments on an executor (README "Experiments", §4);
+- ``soak``: full-route laps to a distance, the crowd stress (README "Long runs");
 - ``deploy``, ``driver``, ``record``, ``replay``: hardware over LCM (README
   "Deploy on a robot").
 """
@@ -121,6 +122,7 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--force", action="store_true", help="retrain even if cached")
 
     _add_experiment_parsers(sub)
+    _add_soak_parser(sub)
     _add_road_parsers(sub)
 
     from beobot_drake.apps.deploy_cli import add_subcommands
@@ -208,6 +210,29 @@ def _add_experiment_parsers(sub) -> None:
     sw.add_argument("--crowd", default="low", choices=CROWDS)
     executor_args(sw)
     sw.set_defaults(handler=_experiment("sweep"))
+
+
+def _add_soak_parser(sub) -> None:
+    """``soak``: full-route laps to a distance, and the crowd stress (issue 14 §5)."""
+    p = sub.add_parser("soak", help="full-route laps cycling LIBR, PROF, ATHL to a distance")
+    _add_scenario_args(p)
+    p.add_argument("--distance", type=float, default=10_000.0,
+                   help="metres of route to cover (default 10000, the paper's 10.11 km)")
+    p.add_argument("--crowd-factor", type=float, metavar="F",
+                   help="crowd stress: the high crowd at F x Table I density on every lap")
+    p.add_argument("--out", default="out/soak", help="output folder (default out/soak)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_soak)
+
+
+def _soak(args: argparse.Namespace) -> int:
+    from beobot_drake.apps.soak_app import soak_main
+
+    try:
+        return soak_main(args)
+    except (ScenarioError, ValueError) as err:
+        print(f"beobot soak: error: {err}", file=sys.stderr)
+        return 2
 
 
 def _add_road_parsers(sub) -> None:
