@@ -63,25 +63,20 @@ class SimConfig:
     as fast and used less CPU (README "Parallel execution").
     """
 
-    integrator: str = "runge_kutta3"
-    max_step: float = 0.01
-    accuracy: float = 1e-3
+    # Drake's integrator settings (ApplySimulatorConfig): RK3 with error control,
+    # as fast as it can. The explicit lateral damper of the drive needs
+    # max_step_size <= station.drive.mass / lateral_damping (0.01 s).
+    simulator: SimulatorConfig = field(default_factory=lambda: SimulatorConfig(
+        integration_scheme="runge_kutta3", max_step_size=0.01, accuracy=1e-3,
+        use_error_control=True, target_realtime_rate=0.0, publish_every_time_step=False))
+    # The station plant (AddMultibodyPlant): continuous, driven by the wheelchair forces.
+    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(
+        time_step=0.0, discrete_contact_approximation=""))
     collision_period: float = 0.05
     ground_truth_period: float = 1.0 / 30.0
     executor: str = "inline"
     compute_threads: int = 6
     parallel_min_latency: float = 0.004
-
-    def simulator_config(self) -> SimulatorConfig:
-        """Drake's ``SimulatorConfig`` for these settings (error-controlled, as fast as it can)."""
-        return SimulatorConfig(integration_scheme=self.integrator, max_step_size=self.max_step,
-                               accuracy=self.accuracy, use_error_control=True,
-                               target_realtime_rate=0.0, publish_every_time_step=False)
-
-    @staticmethod
-    def plant_config() -> MultibodyPlantConfig:
-        """The station plant: continuous (``time_step`` 0), driven by the wheelchair forces."""
-        return MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation="")
 
 
 @dataclass

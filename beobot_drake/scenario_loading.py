@@ -11,7 +11,8 @@ import math
 from pathlib import Path
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.systems.analysis import GetIntegrationSchemes
 
 from beobot_drake.config import DRIVERS, SEED_LIMIT, SIM_EXECUTORS, Scenario
 from beobot_drake.hardware.hardware_config import validate_hardware
@@ -28,6 +29,13 @@ from beobot_drake.world.world_config import (
     validate_crowd_config,
     validate_world_config,
 )
+
+# Keys that moved into Drake's config structs (issue 16): old key -> new key.
+RENAMED_KEYS = {
+    "sim.integrator": "sim.simulator.integration_scheme",
+    "sim.max_step": "sim.simulator.max_step_size",
+    "sim.accuracy": "sim.simulator.accuracy",
+}
 
 
 class ScenarioError(ValueError):
@@ -100,7 +108,19 @@ def _type_ok(expected: object, value: object) -> bool:
         return isinstance(value, expected)
     if getattr(expected, "__origin__", None) is list:
         return isinstance(value, list)
-    return not dataclasses.is_dataclass(expected)  # a dataclass needs a mapping
+    return not _is_record(expected)  # a record needs a mapping
+
+
+def _is_record(obj: object) -> bool:
+    """A dataclass or a Drake config struct (``SimulatorConfig``): a YAML mapping."""
+    return dataclasses.is_dataclass(obj) or hasattr(obj, "__fields__")
+
+
+def _field_types(cls: object) -> dict[str, object]:
+    """Field name -> type of a dataclass or a Drake config struct."""
+    if dataclasses.is_dataclass(cls):
+        return {f.name: f.type for f in dataclasses.fields(cls)}
+    return {f.name: f.type for f in cls.__fields__}
 
 
 def apply_overlay(scenario: Scenario, item: str) -> Scenario:
@@ -134,17 +154,20 @@ def _check_key_path(source: str, parts: list[str]) -> object:
     cls: object = Scenario
     ftype: object = None
     for i, p in enumerate(parts):
-        if not dataclasses.is_dataclass(cls):
+        if not _is_record(cls):
             raise ScenarioError(f"{source}: key {'.'.join(parts[:i])!r} has no field {p!r}")
-        fields = {f.name: f for f in dataclasses.fields(cls)}
+        fields = _field_types(cls)
         if p not in fields:
+            key = ".".join(parts[: i + 1])
+            renamed = RENAMED_KEYS.get(key)
             raise ScenarioError(
-                f"{source}: unknown key {'.'.join(parts[: i + 1])!r}; "
-                f"valid keys here: {', '.join(sorted(fields))}"
+                f"{source}: unknown key {key!r}; "
+                + (f"it is now {renamed!r}" if renamed else
+                   f"valid keys here: {', '.join(sorted(fields))}")
             )
-        ftype = fields[p].type
+        ftype = fields[p]
         default = getattr(cls(), p) if isinstance(cls, type) else None
-        cls = type(default) if dataclasses.is_dataclass(default) else None
+        cls = type(default) if _is_record(default) else None
     return ftype
 
 
@@ -198,8 +221,12 @@ def validate(s: Scenario, source: str) -> None:
             raise bad(f"{key}.transport_delay", t.transport_delay, "must be >= 0")
         if t.release_tick <= 0:
             raise bad(f"{key}.release_tick", t.release_tick, "must be > 0")
-    if s.sim.max_step <= 0:
-        raise bad("sim.max_step", s.sim.max_step, "must be > 0")
+    sim = s.sim.simulator
+    if sim.integration_scheme not in GetIntegrationSchemes():
+        raise bad("sim.simulator.integration_scheme", sim.integration_scheme,
+                  f"must be one of {', '.join(GetIntegrationSchemes())}")
+    if not sim.max_step_size > 0:
+        raise bad("sim.simulator.max_step_size", sim.max_step_size, "must be > 0")
     if s.sim.executor not in SIM_EXECUTORS:
         raise bad("sim.executor", s.sim.executor, f"must be one of {', '.join(SIM_EXECUTORS)}")
     if s.sim.compute_threads < 1:
@@ -218,3 +245,11 @@ def validate(s: Scenario, source: str) -> None:
         validate_hardware(s.hardware, f"{source}: hardware")
     except ValueError as err:
         raise ScenarioError(str(err)) from None
+
+
+def scenario_dict(scenario: Scenario) -> dict:
+    """``scenario`` as plain YAML data (``yaml_load_typed`` reads it back), for keys and files.
+
+    ``dataclasses.asdict`` would keep the Drake config structs as objects.
+    """
+    return yaml.safe_load(yaml_dump_typed(scenario))

@@ -50,7 +50,7 @@ class PoseRenderer:
                  shadows: bool = False, drive: DriveConfig | None = None) -> None:
         cam = camera or CameraConfig()
         b = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlant(SimConfig.plant_config(), b)
+        plant, scene_graph = AddMultibodyPlant(SimConfig().plant, b)
         handles = AddBeobot(plant, scene_graph, drive)
         AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
                          shadows=shadows, renderer_name=_RENDERER)

@@ -119,7 +119,7 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     b = DiagramBuilder()
     # Faults, sensor gates and the watchdog (issue 14): diagrams/station_safety.py.
     safety = StationSafety(b, scenario)
-    plant, scene_graph = AddMultibodyPlant(scenario.sim.plant_config(), b)
+    plant, scene_graph = AddMultibodyPlant(scenario.sim.plant, b)
     handles = AddBeobot(plant, scene_graph, st.drive)
     lighting = lighting_or_table1(scenario.world.lighting, scenario.route, scenario.crowd)
     campus = AddCampusToScene(plant, world.campus, lighting=lighting, scene_graph=scene_graph,
@@ -128,7 +128,7 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     state = plant.get_state_output_port(handles.model_instance)
 
     drive = WheelchairDrive.AddToBuilder(b, plant=plant, handles=handles, config=st.drive,
-                                        seed=seed, max_step=scenario.sim.max_step)
+                                        seed=seed, max_step=scenario.sim.simulator.max_step_size)
     crowd_model = CrowdModel.from_config(world.topo.road_polylines(), scenario.crowd_model,
                                          scenario.route, scenario.crowd)
     crowd = CrowdSource.AddToBuilder(b, scene_graph=scene_graph, model=crowd_model,

@@ -120,7 +120,7 @@ def _run(v: float, boxes: list[tuple[float, float]], person_x0: float | None = N
         scene_graph.AssignRole(world, box, ProximityProperties())
     plant.Finalize()
     drive = WheelchairDrive.AddToBuilder(builder, plant=plant, handles=handles,
-                                         config=drive_cfg, max_step=sim_cfg.max_step)
+                                         config=drive_cfg, max_step=sim_cfg.simulator.max_step_size)
     command = builder.AddSystem(ConstantValueSource(AbstractValue.Make(MotorCommand(0, v, 0))))
     builder.Connect(command.get_output_port(), drive.GetInputPort("motor_command"))
     if person_x0 is not None:
@@ -132,7 +132,7 @@ def _run(v: float, boxes: list[tuple[float, float]], person_x0: float | None = N
                                             handles=handles, log=log,
                                             period=sim_cfg.collision_period)
     simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(sim_cfg.simulator_config(), simulator)
+    ApplySimulatorConfig(sim_cfg.simulator, simulator)
     simulator.AdvanceTo(duration)
     counts = monitor.GetOutputPort("collision_counts").Eval(
         monitor.GetMyContextFromRoot(simulator.get_context()))

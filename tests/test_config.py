@@ -1,9 +1,10 @@
 """Scenario loading: overlays, and errors that name the file, key and value."""
 
 import pytest
+import yaml
 
 from beobot_drake.config import Scenario
-from beobot_drake.scenario_loading import ScenarioError, load_scenario
+from beobot_drake.scenario_loading import ScenarioError, load_scenario, scenario_dict
 from beobot_drake.strict_yaml import safe_load_unique
 
 
@@ -47,6 +48,10 @@ def test_overlay_sets_nested_values_and_keeps_the_rest():
     ("world.lighting=dusk", ["world.lighting = 'dusk'", "late_afternoon"]),
     ("crowd_model.pool_size=-1", ["crowd_model.pool_size = -1", ">= 0"]),
     ("crowd_model.respawn_ring=0", ["crowd_model.respawn_ring = 0", "(0, 1]"]),
+    ("sim.max_step=0.005", ["unknown key 'sim.max_step'", "'sim.simulator.max_step_size'"]),
+    ("sim.simulator.integration_scheme=rk99",
+     ["sim.simulator.integration_scheme = 'rk99'", "runge_kutta3"]),
+    ("sim.simulator.bogus=1", ["unknown key 'sim.simulator.bogus'", "max_step_size"]),
 ])
 def test_bad_overlay_names_key_and_value(item, fragments):
     with pytest.raises(ScenarioError) as err:
@@ -108,3 +113,18 @@ def test_example_scenarios_load():
     for f in files:
         s = load_scenario(f)
         assert s.route in ("LIBR", "PROF", "ATHL")
+
+
+def test_drake_config_structs_take_overlays_and_round_trip(tmp_path):
+    s = load_scenario(None, ["sim.simulator.max_step_size=0.005",
+                             "sim.plant.penetration_allowance=0.002"])
+    assert s.sim.simulator.max_step_size == 0.005 and s.sim.simulator.accuracy == 1e-3
+    assert s.sim.plant.penetration_allowance == 0.002 and s.sim.plant.time_step == 0.0
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(scenario_dict(s)))
+    again = load_scenario(path)
+    assert scenario_dict(again) == scenario_dict(s)
+    old = tmp_path / "old.yaml"
+    old.write_text("sim:\n  max_step: 0.005\n")
+    with pytest.raises(ScenarioError, match="it is now 'sim.simulator.max_step_size'"):
+        load_scenario(old)

@@ -78,7 +78,7 @@ def test_battery_rate_per_metre_and_step_check():
     assert model.battery_rate(-0.3, 0.3, 1.0) == pytest.approx(-CFG.battery_drain_per_m * 0.3)
     assert model.battery_rate(0.5, 0.5, 0.0) == 0.0
     dm.check_step(CFG, 0.01)
-    with pytest.raises(ValueError, match="sim.max_step = 0.02"):
+    with pytest.raises(ValueError, match="sim.simulator.max_step_size = 0.02"):
         dm.check_step(CFG, 0.02)
 
 
@@ -95,12 +95,12 @@ class Rig:
         self.plant.Finalize()
         self.drive = WheelchairDrive.AddToBuilder(
             builder, plant=self.plant, handles=self.handles, config=config, seed=seed,
-            max_step=sim_cfg.max_step)
+            max_step=sim_cfg.simulator.max_step_size)
         source = builder.AddSystem(
             ConstantValueSource(AbstractValue.Make(MotorCommand(0.0, v, omega))))
         builder.Connect(source.get_output_port(), self.drive.GetInputPort("motor_command"))
         self.simulator = Simulator(builder.Build())
-        ApplySimulatorConfig(sim_cfg.simulator_config(), self.simulator)
+        ApplySimulatorConfig(sim_cfg.simulator, self.simulator)
         self.root = self.simulator.get_mutable_context()
         self.plant_context = self.plant.GetMyContextFromRoot(self.root)
         self.drive_context = self.drive.GetMyContextFromRoot(self.root)

@@ -1,6 +1,5 @@
 """Task lists of beobot evaluate / sweep: value lists, grids, the protocol, task keys (issue 12)."""
 
-import dataclasses
 import json
 
 import pytest
@@ -16,7 +15,7 @@ from beobot_drake.experiments.protocol import (
 from beobot_drake.experiments.sweep_grid import parse_sweep, sweep_specs
 from beobot_drake.experiments.task_key import task_key
 from beobot_drake.experiments.value_lists import ValueListError, split_key_values
-from beobot_drake.scenario_loading import load_scenario
+from beobot_drake.scenario_loading import load_scenario, scenario_dict
 
 
 def test_value_list_keeps_commas_inside_braces_brackets_and_quotes():
@@ -124,12 +123,12 @@ def test_cli_errors_name_the_field(capsys, tmp_path):
 
 
 def test_task_key_covers_scenario_seed_and_version_not_field_order():
-    a = dataclasses.asdict(load_scenario(None, ["random_seed=1"]))
+    a = scenario_dict(load_scenario(None, ["random_seed=1"]))
     shuffled = json.loads(json.dumps(dict(reversed(list(a.items())))))
     assert task_key(a, 1, "0.1.0") == task_key(shuffled, 1, "0.1.0")
     assert task_key(a, 1, "0.1.0") != task_key(a, 2, "0.1.0")
     assert task_key(a, 1, "0.1.0") != task_key(a, 1, "0.1.1")
-    b = dataclasses.asdict(load_scenario(None, ["random_seed=1", "station.lrf.timing.period=0.1"]))
+    b = scenario_dict(load_scenario(None, ["random_seed=1", "station.lrf.timing.period=0.1"]))
     assert task_key(a, 1, "0.1.0") != task_key(b, 1, "0.1.0")
 
 

@@ -10,7 +10,6 @@ others go to the executor, with a progress bar of runs done, failed and left.
 
 from __future__ import annotations
 
-import dataclasses
 import importlib.metadata
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +29,7 @@ from beobot_drake.experiments.run_cache import (
 from beobot_drake.experiments.run_timing import trace_timing
 from beobot_drake.experiments.task import RunTask, TaskOutcome, TaskSpec
 from beobot_drake.experiments.task_key import task_key
-from beobot_drake.scenario_loading import load_scenario
+from beobot_drake.scenario_loading import load_scenario, scenario_dict
 
 
 @dataclass(frozen=True)
@@ -65,7 +64,7 @@ def resolve(spec: TaskSpec, out: Path, scenario_file: str | None,
     and the scenario. Raises ``ScenarioError`` (naming the key and value) for a bad overlay.
     """
     scenario = load_scenario(scenario_file, list(spec.overlays))
-    data = dataclasses.asdict(scenario)
+    data = scenario_dict(scenario)
     key = task_key(data, spec.seed, version)
     return RunTask(key=key, run_dir=str(run_dir(out, key).resolve()),
                    scenario_yaml=yaml.safe_dump(data, sort_keys=True), seed=spec.seed), scenario

@@ -107,7 +107,7 @@ def start_pose(loop: ClosedLoop, scenario: Scenario) -> tuple[float, float, floa
 
 def make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
     sim = Simulator(loop.diagram)
-    ApplySimulatorConfig(scenario.sim.simulator_config(), sim)
+    ApplySimulatorConfig(scenario.sim.simulator, sim)
     plant = loop.station.handles.body.GetParentPlant()
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
     set_start_pose(plant, ctx, *start_pose(loop, scenario))

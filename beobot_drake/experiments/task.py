@@ -31,7 +31,7 @@ class RunTask:
 
     key: str
     run_dir: str
-    # ``yaml.safe_dump`` of ``dataclasses.asdict(scenario)`` after overlays.
+    # ``yaml.safe_dump`` of ``scenario_loading.scenario_dict(scenario)`` after overlays.
     scenario_yaml: str
     seed: int
 

@@ -1,6 +1,6 @@
 """Task keys: a hash of what a run runs (DESIGN.md "Experiments").
 
-The key covers the scenario after every overlay (``dataclasses.asdict``,
+The key covers the scenario after every overlay (``scenario_dict``,
 serialized as JSON with sorted keys so field order never matters), the seed
 and the project version. Two commands asking for the same run share its
 folder, so a rerun or a second study skips what is already done.

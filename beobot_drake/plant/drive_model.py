@@ -64,7 +64,7 @@ def check_step(config: DriveConfig, max_step: float) -> None:
     limit = stable_max_step(config)
     if max_step > limit * (1.0 + 1e-9):
         raise ValueError(
-            f"sim.max_step = {max_step!r}: exceeds station.drive.mass / "
+            f"sim.simulator.max_step_size = {max_step!r}: exceeds station.drive.mass / "
             f"station.drive.lateral_damping = {limit:.4g} s; the explicit lateral "
             "no-slip damper would be unstable"
         )
