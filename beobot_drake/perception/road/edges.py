@@ -41,10 +41,10 @@ def edge_map_from_edges(edges: np.ndarray, stamp: float) -> EdgeMap:
     if edges.ndim != 2 or edges.dtype != np.uint8:
         raise ValueError(f"edge_map_from_edges: edges must be uint8 (H, W), got "
                          f"{edges.dtype} {edges.shape}")
-    h, w = edges.shape
-    near = np.zeros((h, w + 2 * NEAR_PAD), dtype=bool)
-    near[:, NEAR_PAD:NEAR_PAD + w] = cv2.dilate(edges, _NEAR_KERNEL) > 0
-    return EdgeMap(stamp=float(stamp), edges=edges, near=near)
+    # 0/1 bytes, padded, read as bool: three OpenCV calls, no NumPy pass over the map.
+    near = cv2.threshold(cv2.dilate(edges, _NEAR_KERNEL), 0, 1, cv2.THRESH_BINARY)[1]
+    near = cv2.copyMakeBorder(near, 0, 0, NEAR_PAD, NEAR_PAD, cv2.BORDER_CONSTANT, value=0)
+    return EdgeMap(stamp=float(stamp), edges=edges, near=near.view(bool))
 
 
 def compute_edge_map(rgb: np.ndarray, stamp: float, config: CannyConfig) -> EdgeMap:

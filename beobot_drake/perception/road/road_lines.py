@@ -163,9 +163,10 @@ class LineSamples:
         return LineSamples(t=t, line=np.repeat(np.arange(len(n)), n + 1), sep=ends - 1,
                            starts=ends - (n + 1), n=n)
 
-    def per_line(self, values: np.ndarray) -> np.ndarray:
-        """Sums (..., K) of ``values`` (..., N) over each line's samples (separators add 0)."""
-        return np.add.reduceat(values, self.starts, axis=-1, dtype=np.intp)
+    def per_line(self, hits: np.ndarray) -> np.ndarray:
+        """Counts (..., K) of true ``hits`` (..., N) over each line's samples (separators
+        are false); uint16 holds them: an on-screen line has a few hundred samples."""
+        return np.add.reduceat(hits, self.starts, axis=-1, dtype=np.uint16)
 
 
 def _sample_index(edge_map: EdgeMap, lines: np.ndarray, samples: LineSamples,
@@ -179,7 +180,7 @@ def _sample_index(edge_map: EdgeMap, lines: np.ndarray, samples: LineSamples,
     """
     h, w = edge_map.shape
     t = samples.t
-    xb, yb, xs, ys = lines[samples.line].T
+    xb, yb, xs, ys = lines.T[:, samples.line]  # rows contiguous
     rows = np.rint(ys + t * (yb - ys)).astype(np.intp)
     # xs (1 - t) + (xb + tilt) t, in place.
     cols = xb[None, :] + tilts[:, None]
@@ -239,7 +240,9 @@ def line_fitnesses(edge_map: EdgeMap, lines: np.ndarray, config: LineExtractionC
     samples = LineSamples.of(lines)
     d = config.shift_px
     base, on_image = _sample_index(edge_map, lines, samples, np.zeros(1))
-    hits = np.stack([np.take(_shifted(edge_map, shift), base[0]) for shift in (0, -d, d)])
+    hits = np.empty((3, base.shape[1]), dtype=bool)
+    for row, shift in enumerate((0, -d, d)):
+        np.take(_shifted(edge_map, shift), base[0], out=hits[row])
     if not on_image.all():
         hits &= on_image
     counts = samples.per_line(hits)
@@ -339,7 +342,7 @@ def refine_lines(edges: np.ndarray, lines: np.ndarray, tol_px: int) -> np.ndarra
     lines = np.asarray(lines, dtype=float).reshape(-1, 4)
     samples = LineSamples.of(lines)
     t = samples.t
-    xb, yb, xs, ys = lines[samples.line].T
+    xb, yb, xs, ys = lines.T[:, samples.line]  # rows contiguous
     h, w = edges.shape
     rows = np.rint(ys + t * (yb - ys)).astype(np.intp)
     cols = np.rint(xs + t * (xb - xs)).astype(np.intp)
@@ -349,18 +352,18 @@ def refine_lines(edges: np.ndarray, lines: np.ndarray, tol_px: int) -> np.ndarra
     # Cells off the image are masked out: wherever their clamped index points.
     flat = rows[:, None] * w + cc
     on = (cc >= 0) & (cc < w) & row_ok[:, None] & (np.take(edges.ravel(), flat, mode="clip") > 0)
-    # Edgel moments (n, Sx, Sy, Sxx, Syy, Sxy) per line: integers, exact in any order.
-    x, y = np.where(on, cc, 0), np.where(on, rows[:, None], 0)
-    mom = samples.per_line(np.stack([on.sum(axis=1), x.sum(axis=1), y.sum(axis=1),
-                                     (x * x).sum(axis=1), (y * y).sum(axis=1),
-                                     (x * y).sum(axis=1)]))
+    # Edgel moments (n, Sx, Sy, Sxx, Syy, Sxy) per line: integers, exact in any order;
+    # a line's samples and their column offsets are one run of the flattened (N, O) cells.
+    x, y = np.where(on, cc, 0).ravel(), np.where(on, rows[:, None], 0).ravel()
+    mom = np.add.reduceat(np.stack([on.ravel(), x, y, x * x, y * y, x * y]),
+                          samples.starts * cc.shape[1], axis=-1, dtype=np.intp)
     out = np.empty((len(lines), 2))
-    for k, p in enumerate(lines):
+    for k, (p, moments) in enumerate(zip(lines.tolist(), mom.T.tolist(), strict=True)):
         out[k] = line_equation(p)
-        n, sy, syy = mom[0, k], mom[2, k], mom[4, k]
+        n, _, sy, _, syy, _ = moments
         if n < 2 or n * syy == sy * sy:  # edgels on fewer than two rows
             continue
-        m, c = fit_line(mom[:, k].astype(float))
+        m, c = fit_line(moments)
         if max(abs(m * p[3] + c - p[2]), abs(m * p[1] + c - p[0])) <= 2 * (tol_px + 1):
             out[k] = m, c
     return out
@@ -386,7 +389,8 @@ def _segment_moments(segs: np.ndarray) -> list[list[float]]:
     pixel along it, both ends included. Summed over the pixels (not in closed form): a
     line through integer Hough end points often crosses an image side at a half row,
     which the last bit of its fit would round one way or the other."""
-    counts = [int(math.ceil(math.hypot(x2 - x1, y2 - y1))) + 1 for x1, y1, x2, y2 in segs]
+    counts = [int(math.ceil(math.hypot(x2 - x1, y2 - y1))) + 1
+              for x1, y1, x2, y2 in segs.tolist()]
     if not counts:
         return []
     t = np.concatenate([_unit_steps(n) for n in counts])
