@@ -48,7 +48,14 @@ class GroundTruthSource(LeafSystem):
 
 
 class GroundTruthLog(LeafSystem):
-    """Appends (t, x, y, yaw, v, omega) rows at ``period``; a side log."""
+    """Appends (t, x, y, yaw, v, omega) rows at ``period``; a side log.
+
+    .. pydrake_system::
+
+        name: ground_truth_log
+        input_ports:
+        - robot_state
+    """
 
     def __init__(self, period: float) -> None:
         super().__init__()
