@@ -32,11 +32,11 @@ from beobot_drake.systems.map_lateral import MapLateralSystem
 from beobot_drake.systems.mcl import MonteCarloLocalizer
 from beobot_drake.systems.odometry import FusedOdometry
 from beobot_drake.systems.oracles import OracleLocation, OracleRoad
-from beobot_drake.systems.path_planner import PathPlanner
-from beobot_drake.systems.road_canny import RoadCannySystem
-from beobot_drake.systems.road_full import RoadFullSystem
-from beobot_drake.systems.road_heading import RoadHeadingSystem
-from beobot_drake.systems.road_tracking import RoadTrackingSystem
+from beobot_drake.systems.path_planner import PathPlannerSystem
+from beobot_drake.systems.road_canny import RoadCanny
+from beobot_drake.systems.road_full import RoadFull
+from beobot_drake.systems.road_heading import RoadHeading
+from beobot_drake.systems.road_tracking import RoadTracking
 from beobot_drake.systems.segment_classifier import SegmentClassifierSystem
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_config import Timing
@@ -127,13 +127,13 @@ def brain_specs(s: Scenario) -> list[ModuleSpec]:
             route=p.route, timing=t, long_g_m=road.heading.long_g_m, trace=p.trace)))
     elif s.station.camera.enabled:
         specs += [
-            ModuleSpec(RoadCannySystem, road.canny.timing, lambda t, p: RoadCannySystem(
+            ModuleSpec(RoadCanny, road.canny.timing, lambda t, p: RoadCanny(
                 timing=t, config=road, trace=p.trace, seed=seed)),
-            ModuleSpec(RoadFullSystem, road.full.timing, lambda t, p: RoadFullSystem(
+            ModuleSpec(RoadFull, road.full.timing, lambda t, p: RoadFull(
                 timing=t, config=road, trace=p.trace, seed=seed)),
-            ModuleSpec(RoadTrackingSystem, road.tracking.timing, lambda t, p: RoadTrackingSystem(
+            ModuleSpec(RoadTracking, road.tracking.timing, lambda t, p: RoadTracking(
                 timing=t, config=road, trace=p.trace, seed=seed)),
-            ModuleSpec(RoadHeadingSystem, road.heading.timing, lambda t, p: RoadHeadingSystem(
+            ModuleSpec(RoadHeading, road.heading.timing, lambda t, p: RoadHeading(
                 timing=t, camera_fov_deg=s.station.camera.fov_deg, config=road, trace=p.trace,
                 seed=seed))]
     if "location" in s.oracles:
@@ -154,7 +154,7 @@ def brain_specs(s: Scenario) -> list[ModuleSpec]:
             route=p.route, config=nav.goal, timing=t, trace=p.trace, seed=seed)),
         ModuleSpec(GridMap, nav.grid.timing, lambda t, p: GridMap(
             config=nav.grid, timing=t, trace=p.trace, seed=seed)),
-        ModuleSpec(PathPlanner, nav.planner.timing, lambda t, p: PathPlanner(
+        ModuleSpec(PathPlannerSystem, nav.planner.timing, lambda t, p: PathPlannerSystem(
             config=nav.planner, timing=t, trace=p.trace, seed=seed))]
 
 

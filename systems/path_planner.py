@@ -1,4 +1,4 @@
-"""PathPlanner: A* + elastic band + DWA to the motor command (§3.2.3, Figs. 13-14).
+"""PathPlannerSystem: A* + elastic band + DWA to the motor command (§3.2.3, Figs. 13-14).
 
 Triggered by the grid map output (20 Hz) with a 12 ms latency (Fig. 14:
 A* 5 ms, elastic band 1.8 ms, DWA 5 ms). It reads the local map, the goal
@@ -24,12 +24,12 @@ from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 
-class PathPlanner(TimedModule):
+class PathPlannerSystem(TimedModule):
     """A*, elastic band and DWA from the local map to the motor command (§3.2.3).
 
     .. pydrake_system::
 
-        name: PathPlanner
+        name: PathPlannerSystem
         input_ports:
         - local_map
         - nav_goal

@@ -14,12 +14,12 @@ from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 
-class RoadCannySystem(TimedModule):
+class RoadCanny(TimedModule):
     """The Canny edge map of each camera frame (§3.2.1).
 
     .. pydrake_system::
 
-        name: RoadCannySystem
+        name: RoadCanny
         input_ports:
         - camera_image
         output_ports:

@@ -17,12 +17,12 @@ from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 
-class RoadFullSystem(TimedModule):
+class RoadFull(TimedModule):
     """Full road recognition: segments, vanishing point, road lines (§3.2.1).
 
     .. pydrake_system::
 
-        name: RoadFullSystem
+        name: RoadFull
         input_ports:
         - edge_map
         output_ports:

@@ -17,12 +17,12 @@ from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 
-class RoadHeadingSystem(TimedModule):
+class RoadHeading(TimedModule):
     """The road heading from the vanishing point and the IMU, Eq. 7 (§3.2.1).
 
     .. pydrake_system::
 
-        name: RoadHeadingSystem
+        name: RoadHeading
         input_ports:
         - imu
         - road_lines

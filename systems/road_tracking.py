@@ -16,12 +16,12 @@ from beobot_drake.timing_config import Timing
 from beobot_drake.timing_trace import TimingTrace
 
 
-class RoadTrackingSystem(TimedModule):
+class RoadTracking(TimedModule):
     """Road lines tracked from frame to frame (§3.2.1, Fig. 8).
 
     .. pydrake_system::
 
-        name: RoadTrackingSystem
+        name: RoadTracking
         input_ports:
         - edge_map
         - road_lines_full

@@ -27,7 +27,7 @@ from beobot_drake.perception.road.camera_calibration import (
 from beobot_drake.perception.road.edges import compute_edge_map
 from beobot_drake.perception.road.synthetic_road import PinholeView, Stripe, render_road
 from beobot_drake.scenario_loading import load_scenario
-from beobot_drake.systems.road_full import RoadFullSystem
+from beobot_drake.systems.road_full import RoadFull
 from beobot_drake.timing_config import periodic
 
 # A camera pitched 3 deg nose down, as calibrate-camera would find it: its horizon is
@@ -49,10 +49,10 @@ class RoadBrain:
     and a standing motor command (the loop needs one)."""
 
     def __init__(self) -> None:
-        self.full: RoadFullSystem | None = None
+        self.full: RoadFull | None = None
 
     def __call__(self, builder, scenario, world, trace):
-        self.full = builder.AddSystem(RoadFullSystem(timing=periodic(15.0),
+        self.full = builder.AddSystem(RoadFull(timing=periodic(15.0),
                                                      config=scenario.road, trace=trace))
         stop = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
             MotorCommand(0.0, 0.0, 0.0))))

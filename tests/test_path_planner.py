@@ -13,7 +13,7 @@ from beobot_drake.navigation.local_map import LocalMap
 from beobot_drake.navigation.nav_goal import NavGoal
 from beobot_drake.navigation.path_planner import PathPlanner, PlannerState
 from beobot_drake.navigation.planner_config import PlannerConfig, TrackerConfig
-from beobot_drake.systems.path_planner import PathPlanner as PathPlannerSystem
+from beobot_drake.systems.path_planner import PathPlannerSystem
 from beobot_drake.timing_config import Latency, Timing
 
 CELL = 0.15

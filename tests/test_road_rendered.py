@@ -29,10 +29,10 @@ from beobot_drake.perception.road.road_lines import recognize_road
 from beobot_drake.schedule import ModuleTiming, build_schedule
 from beobot_drake.sensors.sensor_config import CameraConfig, ImuConfig
 from beobot_drake.systems.camera import camera_info
-from beobot_drake.systems.road_canny import RoadCannySystem
-from beobot_drake.systems.road_full import RoadFullSystem
-from beobot_drake.systems.road_heading import RoadHeadingSystem
-from beobot_drake.systems.road_tracking import RoadTrackingSystem
+from beobot_drake.systems.road_canny import RoadCanny
+from beobot_drake.systems.road_full import RoadFull
+from beobot_drake.systems.road_heading import RoadHeading
+from beobot_drake.systems.road_tracking import RoadTracking
 from beobot_drake.systems.timed import TimedModule
 from beobot_drake.timing_trace import TimingTrace
 
@@ -178,11 +178,11 @@ def test_road_modules_run_at_fig10_rates_and_estimate_the_road(world, renderer) 
     b = DiagramBuilder()
     cam = b.AddSystem(FrameSource(rgb, timing["camera"]))
     imu = b.AddSystem(HeadingSource(yaw, timing["imu"]))
-    canny = b.AddSystem(RoadCannySystem(timing=timing["road_canny"], config=CFG, trace=trace))
-    full = b.AddSystem(RoadFullSystem(timing=timing["road_full"], config=CFG, trace=trace))
-    track = b.AddSystem(RoadTrackingSystem(timing=timing["road_tracking"], config=CFG,
+    canny = b.AddSystem(RoadCanny(timing=timing["road_canny"], config=CFG, trace=trace))
+    full = b.AddSystem(RoadFull(timing=timing["road_full"], config=CFG, trace=trace))
+    track = b.AddSystem(RoadTracking(timing=timing["road_tracking"], config=CFG,
                                            trace=trace))
-    head = b.AddSystem(RoadHeadingSystem(timing=timing["road_heading"],
+    head = b.AddSystem(RoadHeading(timing=timing["road_heading"],
                                          camera_fov_deg=CameraConfig().fov_deg, config=CFG,
                                          trace=trace))
     b.Connect(cam.GetOutputPort("camera_image"), canny.GetInputPort("camera_image"))
