@@ -19,7 +19,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.converters import (
     MessageRejected,
     decode_motor_command,
@@ -86,7 +87,8 @@ class _Loop:
             cmd = AbstractValue.Make(MotorCommand(0.0, v, 0.0))
             return {}, builder.AddSystem(ConstantValueSource(cmd)).get_output_port()
 
-        self.loop = MakeHardwareLoop(scenario, None, brain, lcm=self.bus, clock=self.clock)
+        station = MakeStation(scenario, hardware=True, lcm=self.bus, clock=self.clock)
+        self.loop = MakeLoop(station, brain, scenario=scenario, world=None)
         self.commands: list[MotorCommand] = []
         self.status = []
         ch = self.config.channels
@@ -204,6 +206,9 @@ def test_a_compass_jump_the_gyro_did_not_feel_is_refused_until_it_is_undone():
     for reading in jumped:
         r = admit(r, reading, bounds)
     assert r.rejected == 5 and "from the gyro's prediction" in r.last_error
+    # Read again (the sim gate's port does), the refused reading is still refused.
+    with pytest.raises(Implausible):
+        bounds.check(jumped[-1], r.reference)
     r = admit(r, ImuReading(0.2, 0.1, 0.5), bounds)  # the bias is gone
     assert r.rejected == 5 and r.message.stamp == 0.2
     # A bias through a 1 rad turn: the refused readings still carry the reference

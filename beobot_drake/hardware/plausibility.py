@@ -89,9 +89,10 @@ class ImuBounds(Bounds):
         if not abs(heading) <= self.max_abs_heading:
             raise Implausible("heading", heading,
                               f"beyond the compass's +-{self.max_abs_heading:.4g} rad")
-        if previous is None or not reading.stamp > previous.stamp:
+        if previous is None or reading.stamp < previous.stamp:
             return
-        # The compass must move as the gyro says it turned.
+        # The compass must move as the gyro says it turned (the reference itself, or a
+        # refused reading that carried it, has the same stamp: no turn).
         predicted = self._carried(previous, reading)
         jump = math.remainder(heading - predicted, 2.0 * math.pi)
         if abs(jump) > self.max_heading_jump:
