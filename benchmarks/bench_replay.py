@@ -20,8 +20,9 @@ from pydrake.systems.analysis import Simulator
 from beobot_drake.apps.record_replay import Recorder, replay_log
 from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
-from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
+from beobot_drake.diagrams.loop import MakeLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.loaded_world import load_world
@@ -36,7 +37,8 @@ def _record(log: Path, sim_seconds: float) -> None:
     world = load_world(scenario.world.campus)
     bus = DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, bus)
-    loop = MakeHardwareLoop(scenario, world, AddTrainedBrainToBuilder, lcm=bus)
+    station = MakeStation(scenario, hardware=True, lcm=bus)
+    loop = MakeLoop(station, AddTrainedBrainToBuilder, scenario=scenario, world=world)
     hw = Simulator(loop.diagram)
     recorder = Recorder(bus, log, clock=lockstep_clock(hw, loop.station.clock))
     hw.Initialize()

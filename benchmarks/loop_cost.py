@@ -24,7 +24,8 @@ import sys
 
 from beobot_drake.apps.simulate_job import needs_artifacts, run_loop
 from beobot_drake.apps.training_job import ensure_artifacts
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.loaded_world import load_world
 
@@ -35,7 +36,8 @@ def run_cost(overlays: list[str], executor: str) -> dict:
     world = load_world(scenario.world.campus)
     artifacts = ensure_artifacts(scenario, world, progress=False) \
         if needs_artifacts(scenario) else None
-    loop = MakeClosedLoop(scenario, world, artifacts=artifacts)
+    station = MakeStation(scenario, world=world)
+    loop = MakeLoop(station, scenario=scenario, world=world, artifacts=artifacts)
     facts = run_loop(loop, scenario, progress=False)
     sim_s = facts["sim_time_s"]
     per_module: dict[str, float] = {}

@@ -118,7 +118,7 @@ def AddBrainToBuilder(builder: DiagramBuilder, scenario: Scenario, world: Loaded
 
     Returns (station port name -> brain input port, motor_command output
     port). ``artifacts`` are the trained vision artifacts vision localization
-    needs; the ``BrainFactory`` of ``diagrams/hardware_loop.py`` that trains
+    needs; the ``BrainFactory`` of ``diagrams/loop.py`` that trains
     them first is ``training_job.AddTrainedBrainToBuilder``.
     """
     if "ground_truth" in _inputs_needed(scenario):

@@ -78,6 +78,8 @@ class SimStation:
     workers: tuple[RenderProcess, ...] = ()
     # The faults, the watchdog's status log and the missing required sensors.
     safety: StationSafety | None = None
+    # The timing trace the sensors record to (the loop's, ``MakeLoop``).
+    trace: TimingTrace | None = None
 
     def close(self) -> None:
         for worker in self.workers:
@@ -200,4 +202,4 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
 
     diagram = b.Build()
     diagram.set_name("sim_station")
-    return SimStation(diagram, handles, log, gt_log, lighting, tuple(workers), safety)
+    return SimStation(diagram, handles, log, gt_log, lighting, tuple(workers), safety, trace)

@@ -16,8 +16,9 @@ import numpy as np
 
 from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.apps.training_job import ensure_artifacts
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
 from beobot_drake.diagrams.robot import set_start_pose
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.loaded_world import load_world
 
@@ -36,7 +37,9 @@ def main() -> None:
     scenario = load_scenario(None, ["driver=autonomous", f"route={args.route}",
                                     f"random_seed={args.seed}"])
     world = load_world(scenario.world.campus)
-    loop = MakeClosedLoop(scenario, world, artifacts=ensure_artifacts(scenario, world))
+    station = MakeStation(scenario, world=world)
+    loop = MakeLoop(station, scenario=scenario, world=world,
+                    artifacts=ensure_artifacts(scenario, world))
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(args.at)
     st = loop.station_system

@@ -6,7 +6,8 @@
 import argparse
 
 from beobot_drake.apps.simulate_job import run_loop
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.loaded_world import load_world
 
@@ -21,7 +22,8 @@ def main() -> None:
     # also localizes beside the driver (manual_driver.localize).
     scenario = load_scenario(None, [f"route={args.route}", f"crowd={args.crowd}",
                                     f"duration={args.seconds}", "manual_driver.localize=false"])
-    loop = MakeClosedLoop(scenario, load_world(scenario.world.campus))
+    world = load_world(scenario.world.campus)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     facts = run_loop(loop, scenario, progress=True)
     log = loop.station.ground_truth_log.array()
     s_end = loop.route.project(log[-1, 1:3])[0]

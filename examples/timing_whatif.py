@@ -11,7 +11,8 @@ import argparse
 import numpy as np
 
 from beobot_drake.apps.simulate_job import run_loop
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.loaded_world import load_world
 
@@ -26,7 +27,8 @@ def main() -> None:
         scenario = load_scenario(None, [
             f"duration={args.seconds}", "station.camera.enabled=false",
             f"station.lrf.timing.period={1.0 / hz}", "crowd=high"])
-        loop = MakeClosedLoop(scenario, load_world(scenario.world.campus))
+        world = load_world(scenario.world.campus)
+        loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
         facts = run_loop(loop, scenario, progress=False)
         rows = [r for r in loop.trace.released("manual_driver") if "laser_scan" in r.sources]
         lat = 1e3 * np.array([r.release_t - r.sources["laser_scan"] for r in rows])

@@ -1,7 +1,7 @@
 """The vision-artifact cache key: what training depends on, and nothing else."""
 
 from beobot_drake.apps.deploy_job import with_measured_latencies
-from beobot_drake.diagrams.hardware_loop import brain_scenario
+from beobot_drake.diagrams.loop import brain_scenario
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.vision_artifacts import artifacts_key
 

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from beobot_drake.apps.simulate_job import make_simulator
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.topological_map import wrap_angle
 
@@ -22,7 +23,7 @@ BASE = ["driver=autonomous", "oracles=[road,location]", "station.camera.enabled=
 
 def _loop(world, extra: list[str]):
     scenario = load_scenario(None, BASE + extra)
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     return scenario, loop, make_simulator(loop, scenario)
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from beobot_drake.apps.simulate_job import make_simulator, run_loop
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.station_ports import STATION_PORTS
 
@@ -14,7 +15,7 @@ STATION_ONLY = "manual_driver.localize=false"
 
 def _run(world, overlays, progress=False):
     scenario = load_scenario(None, [*overlays, STATION_ONLY])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     facts = run_loop(loop, scenario, progress)
     return scenario, loop, facts
 
@@ -68,7 +69,7 @@ def test_robot_drives_along_the_route_without_collisions(athl_run):
 
 def test_camera_frames_show_road_and_sky(world):
     scenario = load_scenario(None, ["route=PROF", "duration=1", STATION_ONLY])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(0.5)
     st = loop.station_system
@@ -85,7 +86,7 @@ def _final_outputs(world, seed):
     scenario = load_scenario(None, ["route=LIBR", "crowd=high", f"random_seed={seed}",
                                     "station.camera.enabled=false", "duration=3",
                                     STATION_ONLY])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(3.0)
     st = loop.station_system
@@ -109,7 +110,7 @@ def test_stops_at_the_finish(world):
     route = world.route("ATHL")
     scenario = load_scenario(None, ["route=ATHL", "station.camera.enabled=false",
                                     f"start_offset_m={route.length - 6.0}"])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     facts = run_loop(loop, scenario, progress=False)
     assert facts["stop_reason"] == "finished"
     log = loop.station.ground_truth_log.array()

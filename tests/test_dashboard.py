@@ -148,7 +148,7 @@ def test_recorder_rejects_a_bad_window_and_draws_what_is_connected(world, tmp_pa
 
 
 def _run_loop(world, overlays: list[str], *, out_dir=None, window=None, meshcat=None):
-    """Station + brain + navigation visuals, as MakeClosedLoop wires them."""
+    """Station + brain + navigation visuals, as MakeLoop wires them."""
     scenario = load_scenario(None, overlays)
     route = world.route(scenario.route)
     trace = TimingTrace()

@@ -34,8 +34,9 @@ from beobot_drake.apps.simulate_job import make_simulator
 from beobot_drake.apps.training_job import AddTrainedBrainToBuilder
 from beobot_drake.cli import main as beobot
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.hardware_loop import HardwareLoop, MakeHardwareLoop
+from beobot_drake.diagrams.loop import Loop, MakeLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver, SimDriver
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.converters import decode_motor_command
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.hardware.safety_messages import STATE_OK, STATE_STALE, WatchdogStatus
@@ -80,7 +81,7 @@ class Relay:
 class Session:
     scenario: Scenario
     driver: SimDriver
-    loop: HardwareLoop
+    loop: Loop
     log: Path
     recorder: Recorder
     commands: list[MotorCommand]  # as published by the station, after the watchdog
@@ -94,7 +95,8 @@ def live(world, tmp_path_factory) -> Session:
     ch = scenario.hardware.channels
     driver_bus, station_bus = DrakeLcm("memq://"), DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, driver_bus)
-    loop = MakeHardwareLoop(scenario, world, AddTrainedBrainToBuilder, lcm=station_bus)
+    station = MakeStation(scenario, hardware=True, lcm=station_bus)
+    loop = MakeLoop(station, AddTrainedBrainToBuilder, scenario=scenario, world=world)
     clock = loop.station.clock
     relay = Relay(driver_bus, station_bus, ch.motor_command)
     hw = Simulator(loop.diagram)

@@ -16,7 +16,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.primitives import ConstantValueSource
 
 from beobot_drake.apps.deploy_cli import add_subcommands
-from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.messages import MotorCommand
 from beobot_drake.perception.road.camera_calibration import (
     CameraCalibration,
@@ -69,7 +70,8 @@ class RoadBrain:
 
 def _loop(overlays: list[str]) -> tuple[RoadBrain, object]:
     brain = RoadBrain()
-    loop = MakeHardwareLoop(load_scenario(None, overlays), None, brain, lcm=DrakeLcm("memq://"))
+    station = MakeStation(load_scenario(None, overlays), hardware=True, lcm=DrakeLcm("memq://"))
+    loop = MakeLoop(station, brain, scenario=load_scenario(None, overlays), world=None)
     return brain, loop
 
 

@@ -17,8 +17,9 @@ from beobot_drake.apps.deploy_cli import add_subcommands
 from beobot_drake.apps.deploy_job import with_measured_latencies
 from beobot_drake.apps.record_replay import Recorder, log_origin_utime, replay_log
 from beobot_drake.apps.simulate_job import make_simulator
-from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
+from beobot_drake.diagrams.loop import MakeLoop
 from beobot_drake.diagrams.sim_lcm_driver import MakeSimDriver
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.converters import decode_motor_command
 from beobot_drake.hardware.lockstep import advance_lockstep, lockstep_clock
 from beobot_drake.messages import MotorCommand
@@ -69,7 +70,8 @@ def live(world, tmp_path_factory):
     scenario = load_scenario(None, OVERLAYS)
     bus = DrakeLcm("memq://")
     driver = MakeSimDriver(scenario, world, bus)
-    loop = MakeHardwareLoop(scenario, world, scan_brain, lcm=bus)
+    station = MakeStation(scenario, hardware=True, lcm=bus)
+    loop = MakeLoop(station, scan_brain, scenario=scenario, world=world)
     hw = Simulator(loop.diagram)
     log = tmp_path_factory.mktemp("hw") / "live.lcmlog"
     recorder = Recorder(bus, log, clock=lockstep_clock(hw, loop.station.clock))

@@ -13,8 +13,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantValueSource
 
-from beobot_drake.diagrams.hardware_loop import MakeHardwareLoop
 from beobot_drake.diagrams.hardware_station import MakeHardwareStation
+from beobot_drake.diagrams.loop import MakeLoop
 from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.beobot_lcm import laser_scan_t
 from beobot_drake.hardware.converters import (
@@ -54,12 +54,12 @@ def _ports(diagram) -> dict[str, tuple]:
 @pytest.fixture(scope="module")
 def sim_station(world):
     scenario = load_scenario(None, NO_CAMERA)
-    return scenario, MakeStation(scenario, world, hardware=False, trace=None)
+    return scenario, MakeStation(scenario, world=world)
 
 
 def test_hardware_ports_are_the_sim_station_brain_ports(sim_station):
     scenario, sim = sim_station
-    hw = MakeStation(scenario, None, hardware=True, lcm=DrakeLcm("memq://"))
+    hw = MakeStation(scenario, hardware=True, lcm=DrakeLcm("memq://"))
     sim_ports, hw_ports = _ports(sim.diagram), _ports(hw.diagram)
     assert set(hw_ports) == set(STATION_PORTS) - {"camera_image"}
     assert set(sim_ports) - set(hw_ports) == SIM_ONLY
@@ -73,11 +73,11 @@ def test_the_low_laser_port_is_the_sim_one_and_goes_with_its_setting(sim_station
     """Issue 17: ``low_laser_scan`` has the sim station's name and type on the hardware
     station, and ``station.low_lrf.enabled=false`` (the paper's robot) drops it in both."""
     scenario, sim = sim_station
-    hw = _ports(MakeStation(scenario, None, hardware=True, lcm=DrakeLcm("memq://")).diagram)
+    hw = _ports(MakeStation(scenario, hardware=True, lcm=DrakeLcm("memq://")).diagram)
     assert hw["low_laser_scan"] == _ports(sim.diagram)["low_laser_scan"] == hw["laser_scan"]
     paper = load_scenario(None, [*NO_CAMERA, "station.low_lrf.enabled=false"])
     for hardware in (True, False):
-        station = MakeStation(paper, world, hardware=hardware, lcm=DrakeLcm("memq://"))
+        station = MakeStation(paper, world=world, hardware=hardware, lcm=DrakeLcm("memq://"))
         ports = _ports(station.diagram)
         assert "low_laser_scan" not in ports and "laser_scan" in ports
 
@@ -140,8 +140,9 @@ class Rig:
             src = builder.AddSystem(ConstantValueSource(AbstractValue.Make(command)))
             return {}, src.get_output_port()
 
-        self.loop = MakeHardwareLoop(scenario, None, brain, lcm=self.bus, config=self.config,
-                                     clock=self.clock)
+        station = MakeStation(scenario, hardware=True, lcm=self.bus,
+                              hardware_config=self.config, clock=self.clock)
+        self.loop = MakeLoop(station, brain, scenario=scenario, world=None)
         self.commands: list[MotorCommand] = []
         self.status = []
         ch = self.config.channels

@@ -16,7 +16,8 @@ import math
 import pytest
 
 from beobot_drake.apps.simulate_job import make_simulator
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.world.campus_spec import Obstacle
 from beobot_drake.world.footprint_index import FootprintIndex
@@ -50,7 +51,7 @@ def _with_low_obstacles(world: LoadedWorld) -> LoadedWorld:
 def _run(world: LoadedWorld, extra: list[str]):
     """(collision events, metres driven along the route) after DURATION s."""
     scenario = load_scenario(None, [*BASE, *extra])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     sim = make_simulator(loop, scenario)
     sim.AdvanceTo(DURATION)
     st = loop.station_system

@@ -45,7 +45,7 @@ def test_wheel_holds_the_models_and_the_lcm_types(tmp_path) -> None:
     # Every LCM type the hardware station speaks, as its generated Python module.
     for lcm in sorted((ROOT / "lcmtypes").glob("*.lcm")):
         assert f"beobot_drake/hardware/beobot_lcm/{lcm.stem}.py" in names, lcm.name
-    assert {"beobot_drake/systems/timed.py", "beobot_drake/diagrams/closed_loop.py",
+    assert {"beobot_drake/systems/timed.py", "beobot_drake/diagrams/loop.py",
             "beobot_drake/cli.py"} <= names
     entry_points = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
     assert "beobot = beobot_drake.cli:main" in wheel.read(entry_points).decode()

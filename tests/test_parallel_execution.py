@@ -24,8 +24,9 @@ from pydrake.systems.framework import DiagramBuilder
 from beobot_drake.analysis.timing import waits
 from beobot_drake.analysis.trace_io import load_trace
 from beobot_drake.apps.simulate_job import SimulateOptions, make_simulator, simulate
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
 from beobot_drake.diagrams.render_process import RenderProcess
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.systems.timed import TimedModule, attach_pool
@@ -150,7 +151,7 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
     scenario = load_scenario(None, ["driver=manual", "manual_driver.localize=false",
                                     "crowd=high", "route=LIBR", "start_offset_m=60",
                                     "sim.executor=inline"])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     sim = make_simulator(loop, scenario)
     st = loop.station_system
     rgbd, crowd = st.GetSubsystemByName("camera_rgbd"), st.GetSubsystemByName("crowd")
@@ -175,9 +176,9 @@ def test_the_render_worker_draws_the_station_cameras_frame(world) -> None:
 def test_a_parallel_station_starts_its_render_worker_only_when_run(world) -> None:
     parallel = ["driver=manual", "manual_driver.localize=false", "sim.executor=parallel"]
     ideal = load_scenario(None, parallel)
-    assert MakeClosedLoop(ideal, world).station.workers == ()  # no latency: at the trigger
+    assert MakeStation(ideal, world=world).workers == ()  # no latency: at the trigger
     scenario = load_scenario(None, [*parallel, CAMERA_LATENCY])
-    loop = MakeClosedLoop(scenario, world)
+    loop = MakeLoop(MakeStation(scenario, world=world), scenario=scenario, world=world)
     assert scenario.sim.executor == "parallel" and len(loop.station.workers) == 1
     assert loop.station.workers[0].pid is None
     worker = loop.station.workers[0]

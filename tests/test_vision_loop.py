@@ -10,7 +10,8 @@ import pytest
 
 from beobot_drake.apps.simulate_job import _summary, run_loop
 from beobot_drake.apps.training_job import ensure_artifacts
-from beobot_drake.diagrams.closed_loop import MakeClosedLoop
+from beobot_drake.diagrams.loop import MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.scenario_loading import load_scenario
 from beobot_drake.vision_artifacts import artifacts_dir
 
@@ -23,7 +24,8 @@ def vision_run(world, tmp_path_factory):
     cache = tmp_path_factory.mktemp("artifacts")
     scenario = load_scenario(None, VISION_RUN + [f"localization.training.cache_dir={cache}"])
     artifacts = ensure_artifacts(scenario, world, progress=False)
-    loop = MakeClosedLoop(scenario, world, artifacts=artifacts)
+    station = MakeStation(scenario, world=world)
+    loop = MakeLoop(station, scenario=scenario, world=world, artifacts=artifacts)
     facts = run_loop(loop, scenario, progress=False)
     facts["setup_wall_s"] = 0.0
     return scenario, world, artifacts, loop, _summary(loop, scenario, facts)
@@ -72,7 +74,8 @@ def test_a_manual_drive_is_localized_from_vision(vision_run) -> None:
     manual = load_scenario(None, [*VISION_RUN[1:], "driver=manual", "duration=20",
                                   f"localization.training.cache_dir="
                                   f"{scenario.localization.training.cache_dir}"])
-    loop = MakeClosedLoop(manual, world, artifacts=artifacts)
+    station = MakeStation(manual, world=world)
+    loop = MakeLoop(station, scenario=manual, world=world, artifacts=artifacts)
     facts = run_loop(loop, manual, progress=False)
     facts["setup_wall_s"] = 0.0
     summary = _summary(loop, manual, facts)

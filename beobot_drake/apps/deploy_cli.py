@@ -3,7 +3,7 @@
 ``add_subcommands(subparsers, brain_factory)`` registers them on ``beobot``'s
 subparsers; each sets ``handler(args) -> exit code``. ``deploy`` and
 ``replay`` need the brain: ``brain_factory(builder, scenario, world, trace)
--> (inputs, motor_command)`` as documented in ``diagrams/hardware_loop.py``.
+-> (inputs, motor_command)`` as documented in ``diagrams/loop.py``.
 """
 
 import argparse
@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.hardware_loop import BrainFactory
+from beobot_drake.diagrams.loop import BrainFactory
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.lcm_bus import open_bus
 from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput

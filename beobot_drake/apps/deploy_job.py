@@ -1,6 +1,6 @@
 """``beobot deploy``: the brain on the hardware station, in real time, traced.
 
-DESIGN.md "Hardware deployment": the hardware loop (``diagrams/hardware_loop.py``)
+DESIGN.md "Hardware deployment": the hardware loop (``diagrams/loop.py``)
 runs in a ``Simulator`` with ``target_realtime_rate = 1``; every brain
 module's latency model is switched to ``measured`` (the wall time it really
 took, released on its release tick), the station's sensor timings are left
@@ -20,8 +20,9 @@ from pathlib import Path
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, MakeHardwareLoop
+from beobot_drake.diagrams.loop import BrainFactory, Loop, MakeLoop
 from beobot_drake.diagrams.module_registry import scenario_schedule
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.lcm_bus import open_bus
@@ -66,7 +67,7 @@ def write_schedule(scenario: Scenario, path: Path) -> None:
         w.writerows(schedule_rows(list(scenario_schedule(scenario).values())))
 
 
-def station_counts(loop: HardwareLoop) -> dict[str, dict[str, int]]:
+def station_counts(loop: Loop) -> dict[str, dict[str, int]]:
     """Per channel: messages received, rejected, dropped (JSON-ready)."""
     return {inbox.channel: {"received": inbox.latest.received,
                             "rejected": inbox.latest.rejected,
@@ -86,8 +87,8 @@ def deploy(scenario: Scenario, brain_factory: BrainFactory, options: DeployOptio
     scenario = with_measured_latencies(scenario)
     world = load_world(scenario.world.campus)
     clock = StationClock()
-    loop = MakeHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
-                            clock=clock)
+    station = MakeStation(scenario, hardware=True, lcm=bus, hardware_config=config, clock=clock)
+    loop = MakeLoop(station, brain_factory, scenario=scenario, world=world)
     sent = {"commands": 0, "stopped": 0}
 
     def tally(data: bytes) -> None:

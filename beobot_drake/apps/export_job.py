@@ -1,7 +1,7 @@
 """Exports of a run (issue 12): TUM trajectories, a ROS 2 bag in MCAP, the dashboard video.
 
 ``simulate --export tum,mcap --video`` (and any runner that builds a
-``ClosedLoop``) asks for them before the build, so the recorders they need
+``Loop``) asks for them before the build, so the recorders they need
 are added to the diagram (``dashboard_window``, ``needs_streams``), and
 writes them into the run's output directory after the run
 (``write_exports``):
@@ -62,7 +62,7 @@ def frames_dir(out: Path, frames: tuple[float, float] | None) -> Path:
 
 
 def write_exports(loop, out: Path, exports: tuple[str, ...], video: bool) -> dict:
-    """Write the requested exports of the finished ``loop`` (a ``ClosedLoop``) into ``out``;
+    """Write the requested exports of the finished ``loop`` (a ``Loop``) into ``out``;
     returns the summary's ``exports`` entry (files and counts)."""
     out = Path(out)
     done: dict = {}
@@ -84,7 +84,7 @@ def _write_bag(loop, path: Path, truth) -> dict:
 
     if loop.streams is None:
         raise ValueError("--export mcap: the run was built without a stream recorder "
-                         "(MakeClosedLoop(record_streams=True))")
+                         "(MakeLoop(record_streams=True))")
     lrf = next((e for e in loop.schedule if e.name == "lrf"), None)
     messages = bag_messages(loop.streams.streams, truth, loop.route,
                             static_frames=_mounts(loop),

@@ -30,7 +30,8 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.hardware_loop import BrainFactory, HardwareLoop, MakeHardwareLoop
+from beobot_drake.diagrams.loop import BrainFactory, Loop, MakeLoop
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.hardware.converters import MessageRejected, decode_motor_command
 from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.hardware.lcm_bus import open_bus
@@ -94,7 +95,7 @@ def record(lcm_url: str, path: str | Path, *, duration: float = 0.0,
 class ReplayReport:
     """What a replay did: the commands it produced and how fast it ran."""
 
-    loop: HardwareLoop
+    loop: Loop
     events: int
     replayed: int
     sim_time_s: float
@@ -139,8 +140,8 @@ def replay_log(path: str | Path, scenario: Scenario, world: LoadedWorld,
     clock = StationClock(log_origin_utime(path, ch.status))
     scan = scan_log(path)
     bus = DrakeLcm("memq://")
-    loop = MakeHardwareLoop(scenario, world, brain_factory, lcm=bus, config=config,
-                            clock=clock)
+    station = MakeStation(scenario, hardware=True, lcm=bus, hardware_config=config, clock=clock)
+    loop = MakeLoop(station, brain_factory, scenario=scenario, world=world)
     commands: list[MotorCommand] = []
     bus.Subscribe(ch.motor_command, lambda data: commands.append(
         decode_motor_command(data, ch.motor_command, clock)[0]))

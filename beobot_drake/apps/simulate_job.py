@@ -1,6 +1,6 @@
 """``beobot simulate``: run a route closed loop, with progress, and write results.
 
-Builds the closed loop (diagrams/closed_loop.py), drives it in chunks so a
+Builds the closed loop (diagrams/loop.py), drives it in chunks so a
 progress bar can show sim time, distance, real-time factor and ETA, stops at
 the finish, at ``duration`` or at the timeout, then writes the trace, the
 schedule, the plots and ``summary.json`` (last) through a staged output
@@ -46,9 +46,10 @@ from beobot_drake.apps.export_job import (
 )
 from beobot_drake.apps.training_job import ensure_artifacts
 from beobot_drake.config import Scenario
-from beobot_drake.diagrams.closed_loop import ClosedLoop, MakeClosedLoop
+from beobot_drake.diagrams.loop import Loop, MakeLoop
 from beobot_drake.diagrams.module_registry import scenario_specs
 from beobot_drake.diagrams.robot import set_start_pose
+from beobot_drake.diagrams.station import MakeStation
 from beobot_drake.faults.fault_report import (
     SafetyRow,
     fault_report,
@@ -63,6 +64,7 @@ from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.systems.timed import TimedModule, attach_pool
+from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.loaded_world import load_world
 
 CHUNK_S = 0.5
@@ -96,7 +98,7 @@ def _stop_time(scenario: Scenario, route_length: float) -> float:
     return remaining / scenario.station.drive.top_speed_full * scenario.timeout_factor
 
 
-def start_pose(loop: ClosedLoop, scenario: Scenario) -> tuple[float, float, float]:
+def start_pose(loop: Loop, scenario: Scenario) -> tuple[float, float, float]:
     """(x, y, yaw) on the route centre ``start_offset_m`` along the route."""
     if scenario.start_offset_m >= loop.route.length:
         raise ValueError(f"start_offset_m = {scenario.start_offset_m!r}: beyond the end of "
@@ -105,7 +107,7 @@ def start_pose(loop: ClosedLoop, scenario: Scenario) -> tuple[float, float, floa
     return float(xy[0]), float(xy[1]), float(heading)
 
 
-def make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
+def make_simulator(loop: Loop, scenario: Scenario) -> Simulator:
     sim = Simulator(loop.diagram)
     ApplySimulatorConfig(scenario.sim.simulator, sim)
     plant = loop.station.handles.body.GetParentPlant()
@@ -115,7 +117,7 @@ def make_simulator(loop: ClosedLoop, scenario: Scenario) -> Simulator:
     return sim
 
 
-def _speed(loop: ClosedLoop, root_context) -> float:
+def _speed(loop: Loop, root_context) -> float:
     gt = loop.station_system.GetOutputPort("ground_truth").Eval(
         loop.station_system.GetMyContextFromRoot(root_context))
     return gt.v
@@ -134,7 +136,7 @@ def _cpu_s() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
+def run_loop(loop: Loop, scenario: Scenario, progress: bool) -> dict:
     """Advance until finish/duration/timeout; returns timing facts of the run.
 
     With ``sim.executor: parallel`` the modules whose latency allows it compute
@@ -160,7 +162,7 @@ def run_loop(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
         return facts
 
 
-def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
+def _advance(loop: Loop, scenario: Scenario, progress: bool) -> dict:
     loop.station.start_workers()  # their set-up overlaps the simulator's
     sim = make_simulator(loop, scenario)
     loop.station.wait_ready()  # the render worker's set-up is not the run's
@@ -212,7 +214,7 @@ def _advance(loop: ClosedLoop, scenario: Scenario, progress: bool) -> dict:
             "stop_reason": reason}
 
 
-def _kidnap(loop: ClosedLoop, sim: Simulator, fault: FaultSpec) -> None:
+def _kidnap(loop: Loop, sim: Simulator, fault: FaultSpec) -> None:
     """Carry the robot ``fault.value`` m along the route, at rest (``faults/kidnap.py``)."""
     plant = loop.station.handles.body.GetParentPlant()
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
@@ -221,7 +223,7 @@ def _kidnap(loop: ClosedLoop, sim: Simulator, fault: FaultSpec) -> None:
     set_start_pose(plant, ctx, *kidnap_pose(loop.route, gt.x, gt.y, gt.yaw, fault.value))
 
 
-def _safety_stop(loop: ClosedLoop, root, t: float) -> str:
+def _safety_stop(loop: Loop, root, t: float) -> str:
     """``safe_stop: ...`` while the station's watchdog holds the robot stopped, else ""."""
     safety = loop.station.safety
     if safety is None:
@@ -254,14 +256,14 @@ def check_faults(scenario: Scenario) -> tuple[FaultSpec, ...]:
     return faults
 
 
-def _apply_overruns(loop: ClosedLoop, faults: tuple[FaultSpec, ...]) -> None:
+def _apply_overruns(loop: Loop, faults: tuple[FaultSpec, ...]) -> None:
     for system in leaf_systems(loop.diagram):
         if isinstance(system, TimedModule):
             system.set_overruns(tuple((f.start, f.end, f.value) for f in faults
                                       if f.mode == "overrun" and f.kind == system.get_name()))
 
 
-def _write_schedule(loop: ClosedLoop, path: Path) -> None:
+def _write_schedule(loop: Loop, path: Path) -> None:
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(SCHEDULE_COLUMNS)
@@ -273,7 +275,7 @@ def needs_artifacts(scenario: Scenario) -> bool:
     return any(m.name == "segment_classifier" for m in scenario_specs(scenario))
 
 
-def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
+def _summary(loop: Loop, scenario: Scenario, facts: dict) -> dict:
     log = loop.station.ground_truth_log.array()
     m = motion_metrics(log, loop.route, facts["sim_time_s"])
     clog = loop.station.collision_log
@@ -287,7 +289,7 @@ def _summary(loop: ClosedLoop, scenario: Scenario, facts: dict) -> dict:
         loop, log, rows, facts["sim_time_s"])
 
 
-def _safety_summary(loop: ClosedLoop, gt: np.ndarray, brain_rows: list[tuple],
+def _safety_summary(loop: Loop, gt: np.ndarray, brain_rows: list[tuple],
                     t_end: float) -> dict:
     """Per fault: noticed when and how, watchdog states, outcome; the run's watchdog states
     and the data each channel's gate dropped as implausible (issue 14)."""
@@ -303,7 +305,7 @@ def _safety_summary(loop: ClosedLoop, gt: np.ndarray, brain_rows: list[tuple],
                        "last_error": last.last_error if last else ""}}
 
 
-def _crowd_log(loop: ClosedLoop):
+def _crowd_log(loop: Loop):
     """The crowd model's proximity side log (``world/crowd_proximity.py``), if there is one."""
     try:
         crowd = loop.station.diagram.GetSubsystemByName("crowd")
@@ -312,7 +314,7 @@ def _crowd_log(loop: ClosedLoop):
     return getattr(getattr(crowd, "model", None), "proximity", None)
 
 
-def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) -> dict:
+def _base_summary(loop: Loop, scenario: Scenario, facts: dict, m, clog) -> dict:
     return {
         "route": scenario.route, "driver": scenario.driver, "crowd": scenario.crowd,
         "seed": scenario.random_seed, "lighting": loop.station.lighting,
@@ -341,7 +343,7 @@ def _base_summary(loop: ClosedLoop, scenario: Scenario, facts: dict, m, clog) ->
     }
 
 
-def _collision_xy(loop: ClosedLoop, log: np.ndarray) -> np.ndarray:
+def _collision_xy(loop: Loop, log: np.ndarray) -> np.ndarray:
     times = [e.time for e in loop.station.collision_log.events if e.robot_at_fault]
     if not times or len(log) == 0:
         return np.zeros((0, 2))
@@ -349,7 +351,7 @@ def _collision_xy(loop: ClosedLoop, log: np.ndarray) -> np.ndarray:
     return log[idx, 1:3]
 
 
-def write_outputs(loop: ClosedLoop, scenario: Scenario, summary: dict, out: Path) -> None:
+def write_outputs(loop: Loop, scenario: Scenario, summary: dict, out: Path) -> None:
     """trace.csv, schedule.csv, landmark_matches.csv, trajectory.png, timeline PNGs,
     summary.json (last)."""
     world = load_world(scenario.world.campus)
@@ -435,12 +437,13 @@ def simulate(scenario: Scenario, options: SimulateOptions) -> dict:
     if needs_artifacts(scenario):
         artifacts = ensure_artifacts(scenario, world, progress=options.progress)
     with stage:
-        loop = MakeClosedLoop(
-            scenario, world, meshcat=meshcat, artifacts=artifacts,
+        station = MakeStation(scenario, world=world, meshcat=meshcat,
+                              trace=TimingTrace(stage.path / "trace.csv"))
+        loop = MakeLoop(
+            station, scenario=scenario, world=world, meshcat=meshcat, artifacts=artifacts,
             frames=dashboard_window(scenario, options.frames, options.video),
             frames_dir=frames_dir(stage.path, options.frames),
-            record_streams=needs_streams(options.exports),
-            trace_path=stage.path / "trace.csv")
+            record_streams=needs_streams(options.exports))
         _apply_overruns(loop, faults)
         if options.graphviz:
             write_graphviz(loop.diagram, Path(options.graphviz))
