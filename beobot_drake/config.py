@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
+from pydrake.visualization import VisualizationConfig
 
 from beobot_drake.driver.driver_config import ManualDriverConfig
 from beobot_drake.hardware.hardware_config import HardwareConfig
@@ -128,3 +129,8 @@ class Scenario:
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     hardware: HardwareConfig = field(default_factory=HardwareConfig)
+    # The Meshcat view of ``--meshcat``/``--record`` (ApplyVisualizationConfig): the
+    # illustration geometry at 32 Hz; the Meshcat itself is ``start_meshcat``'s.
+    visualization: VisualizationConfig = field(default_factory=lambda: VisualizationConfig(
+        publish_period=1 / 32, publish_proximity=False, publish_contacts=False,
+        publish_inertia=False, enable_meshcat_creation=False))

@@ -35,6 +35,7 @@ RENAMED_KEYS = {
     "sim.integrator": "sim.simulator.integration_scheme",
     "sim.max_step": "sim.simulator.max_step_size",
     "sim.accuracy": "sim.simulator.accuracy",
+    "hardware.lcm_url": "hardware.lcm.lcm_url",
 }
 
 

@@ -101,13 +101,13 @@ def sensor_periods(scenario: Scenario, config: HardwareConfig) -> dict[str, floa
 def MakeHardwareStation(scenario: Scenario, lcm: DrakeLcmInterface | None = None, *,
                         config: HardwareConfig | None = None,
                         clock: StationClock | None = None) -> HardwareStation:
-    """Build the hardware station on ``lcm`` (default: ``DrakeLcm(config.lcm_url)``).
+    """Build the hardware station on ``lcm`` (default: ``DrakeLcm(config.lcm)``).
 
     ``config`` defaults to the scenario's ``hardware`` settings.
     """
     config = config or scenario.hardware
     validate_hardware(config)
-    lcm = lcm if lcm is not None else DrakeLcm(config.lcm_url)
+    lcm = lcm if lcm is not None else DrakeLcm(config.lcm)
     clock = clock or StationClock()
     b = DiagramBuilder()
     iface = b.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))

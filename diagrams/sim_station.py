@@ -36,12 +36,11 @@ from pydrake.geometry import (
     CollisionFilterDeclaration,
     GeometrySet,
     Meshcat,
-    MeshcatVisualizer,
-    MeshcatVisualizerParams,
-    Role,
 )
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import ApplyLcmBusConfig
+from pydrake.visualization import ApplyVisualizationConfig
 
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.campus_scene import AddCampusToScene
@@ -196,9 +195,11 @@ def MakeSimStation(scenario: Scenario, world: LoadedWorld, *, trace: TimingTrace
     b.ExportOutput(monitor.GetOutputPort("collision_counts"), "collision_counts")
 
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(
-            b, scene_graph, meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 32))
+        # Drake's visualizers on the caller's Meshcat (start_meshcat: localhost unless told),
+        # their LCM bus a no-op: a run publishes nothing on LCM.
+        viz = scenario.visualization
+        ApplyVisualizationConfig(viz, b, lcm_buses=ApplyLcmBusConfig({viz.lcm_bus: None}, b),
+                                 plant=plant, scene_graph=scene_graph, meshcat=meshcat)
 
     diagram = b.Build()
     diagram.set_name("sim_station")

@@ -4,6 +4,8 @@ import pytest
 import yaml
 
 from beobot_drake.config import Scenario
+from beobot_drake.diagrams.hardware_station import MakeHardwareStation
+from beobot_drake.hardware.hardware_config import HardwareConfig
 from beobot_drake.scenario_loading import ScenarioError, load_scenario, scenario_dict
 from beobot_drake.strict_yaml import safe_load_unique
 
@@ -128,3 +130,18 @@ def test_drake_config_structs_take_overlays_and_round_trip(tmp_path):
     old.write_text("sim:\n  max_step: 0.005\n")
     with pytest.raises(ScenarioError, match="it is now 'sim.simulator.max_step_size'"):
         load_scenario(old)
+
+
+def test_the_hardware_bus_is_drake_lcm_params(tmp_path):
+    s = load_scenario(None, ["hardware.lcm.lcm_url=memq://", "hardware.lcm.channel_suffix=_B"])
+    assert (s.hardware.lcm.lcm_url, s.hardware.lcm.channel_suffix) == ("memq://", "_B")
+    assert HardwareConfig().lcm.lcm_url == "udpm://239.255.76.67:7667?ttl=0"
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(scenario_dict(s)))
+    assert load_scenario(path).hardware.lcm.channel_suffix == "_B"
+    assert MakeHardwareStation(s).lcm.get_lcm_url() == "memq://"  # the params build the bus
+    old = tmp_path / "old.yaml"
+    old.write_text("hardware:\n  lcm_url: memq://\n")
+    for source in (lambda: load_scenario(old), lambda: load_scenario(None, ["hardware.lcm_url=x"])):
+        with pytest.raises(ScenarioError, match="it is now 'hardware.lcm.lcm_url'"):
+            source()

@@ -7,6 +7,7 @@ subparsers; each sets ``handler(args) -> exit code``. ``deploy`` and
 """
 
 import argparse
+import copy
 import csv
 import dataclasses
 import json
@@ -94,8 +95,8 @@ def _camera_arg(p: argparse.ArgumentParser) -> None:
 
 
 def _lcm_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--lcm-url", help="LCM bus (default: hardware.lcm_url, "
-                   f"{HardwareConfig().lcm_url})")
+    p.add_argument("--lcm-url", help="LCM bus (default: hardware.lcm.lcm_url, "
+                   f"{HardwareConfig().lcm.lcm_url})")
 
 
 def _guarded(handler: Handler) -> Handler:
@@ -113,7 +114,9 @@ def _setup(args: argparse.Namespace) -> tuple[Scenario, HardwareConfig]:
     scenario = load_scenario(getattr(args, "scenario", None), getattr(args, "overlays", []))
     config = scenario.hardware
     if getattr(args, "lcm_url", None):
-        config = dataclasses.replace(config, lcm_url=args.lcm_url)
+        lcm = copy.copy(config.lcm)
+        lcm.lcm_url = args.lcm_url
+        config = dataclasses.replace(config, lcm=lcm)
     if getattr(args, "camera", None):
         config = dataclasses.replace(config, camera_calibration=args.camera)
     return scenario, config
@@ -149,7 +152,7 @@ def _driver(args: argparse.Namespace) -> int:
         print(json.dumps(run_sim_driver(scenario, config, duration=args.duration,
                                         realtime_rate=args.realtime_rate), sort_keys=True))
         return 0
-    bus = open_bus(config.lcm_url, live=False)  # a driver may write a log: file://...?mode=w
+    bus = open_bus(config.lcm, live=False)  # a driver may write a log: file://...?mode=w
     ch = config.channels
     if args.driver_kind == "camera":
         from beobot_drake.hardware.drivers.camera import CameraDriver
@@ -188,8 +191,8 @@ def _record(args: argparse.Namespace) -> int:
     from beobot_drake.apps.record_replay import record
 
     _, config = _setup(args)
-    n = record(config.lcm_url, args.log, duration=args.duration, overwrite=args.overwrite)
-    print(f"record: {n} messages from {config.lcm_url} -> {args.log}")
+    n = record(config.lcm, args.log, duration=args.duration, overwrite=args.overwrite)
+    print(f"record: {n} messages from {config.lcm.lcm_url} -> {args.log}")
     return 0
 
 

@@ -77,12 +77,12 @@ def station_counts(loop: Loop) -> dict[str, dict[str, int]]:
 
 def deploy(scenario: Scenario, brain_factory: BrainFactory, options: DeployOptions,
            config: HardwareConfig | None = None) -> dict:
-    """Run the brain on the hardware station at ``config.lcm_url``; return the summary.
+    """Run the brain on the hardware station on the bus ``config.lcm``; return the summary.
 
     ``config`` defaults to the scenario's ``hardware`` settings.
     """
     config = config or scenario.hardware
-    bus = open_bus(config.lcm_url)
+    bus = open_bus(config.lcm)
     stage = StagedOutput(options.out)  # a bad --out fails now, not after the run
     scenario = with_measured_latencies(scenario)
     world = load_world(scenario.world.campus)
@@ -118,7 +118,7 @@ def deploy(scenario: Scenario, brain_factory: BrainFactory, options: DeployOptio
             reason = "interrupted"
             t = sim.get_context().get_time()
         wall = time.perf_counter() - start
-        summary = {"lcm_url": config.lcm_url, "sim_time_s": t, "wall_time_s": wall,
+        summary = {"lcm_url": config.lcm.lcm_url, "sim_time_s": t, "wall_time_s": wall,
                    "rtf": t / max(wall, 1e-9), "stop_reason": reason,
                    "time_origin_utime": clock.origin_utime,
                    "motor_commands_sent": sent["commands"],

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import lcm
-from pydrake.lcm import DrakeLcm, DrakeLcmInterface
+from pydrake.lcm import DrakeLcm, DrakeLcmInterface, DrakeLcmParams
 from pydrake.systems.analysis import Simulator
 
 from beobot_drake.config import Scenario
@@ -74,10 +74,10 @@ class Recorder:
         self.check()
 
 
-def record(lcm_url: str, path: str | Path, *, duration: float = 0.0,
+def record(bus_params: DrakeLcmParams, path: str | Path, *, duration: float = 0.0,
            overwrite: bool = False) -> int:
-    """Record the bus at ``lcm_url`` for ``duration`` s (0: until Ctrl-C); return the count."""
-    bus = open_bus(lcm_url)
+    """Record the bus ``bus_params`` for ``duration`` s (0: until Ctrl-C); return the count."""
+    bus = open_bus(bus_params)
     rec = Recorder(bus, path, overwrite=overwrite)
     end = time.monotonic() + duration if duration > 0 else float("inf")
     try:

@@ -24,7 +24,7 @@ CHUNK_S = 0.5
 def run_sim_driver(scenario: Scenario, config: HardwareConfig, *, duration: float = 0.0,
                    realtime_rate: float = 1.0) -> dict:
     """Run until ``duration`` sim seconds (0: ``scenario.duration``, else until Ctrl-C)."""
-    bus = open_bus(config.lcm_url)
+    bus = open_bus(config.lcm)
     world = load_world(scenario.world.campus)
     clock = StationClock()
     driver = MakeSimDriver(scenario, world, bus, config=config, clock=clock)

@@ -1,7 +1,7 @@
 """Hardware deployment settings (DESIGN.md "Hardware deployment").
 
-LCM bus, channel names, the safety watchdog, the robot's command limits and
-the drivers' device parameters. Sensor rates are not repeated here: the
+LCM bus (Drake's ``DrakeLcmParams``), channel names, the safety watchdog, the
+robot's command limits and the drivers' device parameters. Sensor rates are not repeated here: the
 watchdog reads each sensor's period from the scenario's station timing, so the
 brain's schedule and the staleness limits come from one place.
 
@@ -12,7 +12,12 @@ real types in the dataclass fields.
 import math
 from dataclasses import dataclass, field
 
+from pydrake.lcm import DrakeLcmParams
+
 from beobot_drake.station_ports import SENSOR_PORTS
+
+# ttl=0 keeps multicast on this machine; raise it to reach other hosts.
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 
 
 @dataclass
@@ -104,8 +109,8 @@ class SerialConfig:
 class HardwareConfig:
     """Everything the hardware station, the watchdog and the drivers need."""
 
-    # ttl=0 keeps multicast on this machine; raise it to reach other hosts.
-    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
+    # The bus: Drake's DrakeLcmParams (lcm_url, channel_suffix, defer_initialization).
+    lcm: DrakeLcmParams = field(default_factory=lambda: DrakeLcmParams(lcm_url=DEFAULT_LCM_URL))
     channels: ChannelNames = field(default_factory=ChannelNames)
     watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)

@@ -8,18 +8,20 @@ raise on the same URLs, so a throw-away instance checks the URL first.
 """
 
 import lcm
-from pydrake.lcm import DrakeLcm
+from pydrake.lcm import DrakeLcm, DrakeLcmParams
 
 
 class BusError(OSError):
     """An LCM URL that cannot serve as the bus asked for."""
 
 
-def open_bus(url: str, *, live: bool = True) -> DrakeLcm:
-    """A ``DrakeLcm`` on ``url``; ``live`` refuses ``file://`` logs (no robot talks on a log).
+def open_bus(params: DrakeLcmParams, *, live: bool = True) -> DrakeLcm:
+    """A ``DrakeLcm`` on ``params``; ``live`` refuses ``file://`` logs (no robot talks on a
+    log).
 
     Raises ``BusError`` naming the URL when LCM cannot open it.
     """
+    url = params.lcm_url
     if live and url.startswith("file://"):
         raise BusError(f"LCM URL {url!r}: a file:// URL is a log, not a live bus; record a "
                        "bus with `beobot record LOG`, play a log with `beobot replay LOG`")
@@ -29,4 +31,4 @@ def open_bus(url: str, *, live: bool = True) -> DrakeLcm:
         raise BusError(f"LCM URL {url!r}: LCM cannot open this bus (its reason is printed "
                        "above); e.g. udpm://239.255.76.67:7667?ttl=0 for the robot's "
                        "multicast bus, memq:// for one process") from None
-    return DrakeLcm(url)
+    return DrakeLcm(params)
