@@ -26,6 +26,7 @@ import traceback
 import weakref
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from beobot_drake.config import Scenario
 
@@ -34,10 +35,14 @@ _WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THR
 _READY_TIMEOUT_S = 300.0
 
 
-def _serve(conn, scenario: Scenario, env: dict[str, str]) -> None:
-    """The worker: build the scene, then answer (x, y, yaw, crowd_state) with RGB bytes."""
+def _serve(conn, scenario_yaml: str, env: dict[str, str]) -> None:
+    """The worker: build the scene, then answer (x, y, yaw, crowd_state) with RGB bytes.
+
+    The scenario comes as its typed YAML: Drake's config structs in it do not pickle.
+    """
     os.environ.update(env)
     try:
+        scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml)
         from beobot_drake.diagrams.pose_renderer import PoseRenderer
         from beobot_drake.world.loaded_world import load_world
 
@@ -109,7 +114,7 @@ class RenderProcess:
         self._conn, child = ctx.Pipe()
         env = {**_WORKER_ENV, "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS", "")}
         env = {k: v for k, v in env.items() if v}
-        self._proc = ctx.Process(target=_serve, args=(child, self._scenario, env),
+        self._proc = ctx.Process(target=_serve, args=(child, yaml_dump_typed(self._scenario), env),
                                  name="beobot-render", daemon=True)
         self._proc.start()
         child.close()
