@@ -17,6 +17,7 @@ from benchmarks import (
     bench_landmarks,
     bench_localization,
     bench_low_sensing,
+    bench_memory,
     bench_planner,
     bench_real_road,
     bench_replay,
@@ -45,6 +46,7 @@ def main() -> None:
                      ("landmarks", bench_landmarks.run),
                      ("localization", bench_localization.run),
                      ("world", bench_world.run), ("replay", bench_replay.run),
+                     ("memory", lambda: bench_memory.run(min(args.sim_seconds, 30.0))),
                      ("autonomous", lambda: bench_autonomous.run(args.sim_seconds))):
         print(f"bench {name} ...", flush=True)
         results[name] = fn()

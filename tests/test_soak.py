@@ -11,6 +11,7 @@ import pytest
 from beobot_drake.apps import soak_app
 from beobot_drake.cli import main
 from beobot_drake.scenario_loading import load_scenario
+from beobot_drake.termination import Terminated
 from beobot_drake.world.crowd import table1_density
 
 LENGTHS = {"LIBR": 511.3, "PROF": 615.5, "ATHL": 401.2}
@@ -61,3 +62,15 @@ def test_every_lap_is_reported_and_an_error_does_not_stop_the_soak(tmp_path, mon
 def test_a_bad_distance_is_a_usage_error(capsys):
     assert main(["soak", "--distance", "0", "--no-progress"]) == 2
     assert "--distance 0.0" in capsys.readouterr().err
+
+
+def test_sigterm_ends_the_soak_not_only_the_lap(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_simulate(scenario, options):
+        calls.append(scenario.route)
+        raise Terminated()
+
+    monkeypatch.setattr(soak_app, "simulate", fake_simulate)
+    assert main(["soak", "--distance", "1200", "--out", str(tmp_path), "--no-progress"]) == 143
+    assert calls == ["LIBR"]

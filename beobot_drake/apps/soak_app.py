@@ -26,6 +26,7 @@ from pathlib import Path
 
 from beobot_drake.apps.simulate_job import SimulateOptions, simulate
 from beobot_drake.scenario_loading import load_scenario
+from beobot_drake.termination import Terminated
 from beobot_drake.world.crowd import table1_density
 from beobot_drake.world.loaded_world import load_world
 from beobot_drake.world.world_config import ROUTES, CrowdConfig
@@ -87,6 +88,8 @@ def _run_lap(lap: Lap, scenario_file: str | None, overlays: list[str], out: Path
         lap.finished, lap.stop_reason = s["finished"], s["stop_reason"]
         lap.distance_m, lap.sim_time_s = s["distance_m"], s["sim_time_s"]
         lap.collisions = s["collisions"]
+    except Terminated:
+        raise  # SIGTERM ends the soak, not the lap
     except Exception as err:  # noqa: BLE001 - a soak records a lap's error and goes on
         lap.error = f"{type(err).__name__}: {err}"
         (out.parent / f"{out.name}.error.txt").write_text(traceback.format_exc())
