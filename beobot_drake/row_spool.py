@@ -13,7 +13,7 @@ import tempfile
 
 import numpy as np
 
-CHUNK_ROWS = 4096
+CHUNK_ROWS = 256
 
 
 class RowSpool:

@@ -45,7 +45,7 @@ class TraceRow:
 
 
 # Rows a streaming trace keeps in memory before it writes the settled ones.
-CHUNK_ROWS = 4096
+CHUNK_ROWS = 512
 
 
 @dataclass
