@@ -240,3 +240,17 @@ def test_a_stale_camera_caps_the_speed_and_a_stale_lrf_stops():
     assert safe_command(1.0, cmd, STATE_DEGRADED, lim, 0.5) == MotorCommand(1.0, 0.5, 0.2)
     assert watchdog_state(("laser_scan",), False, ("camera_image",)) == STATE_STALE
     assert safe_command(1.0, cmd, STATE_STALE, lim, 0.5) == MotorCommand(1.0, 0.0, 0.0)
+
+
+def test_a_stuck_gyro_parts_from_a_turning_compass_and_is_refused():
+    bounds = ImuBounds(max_yaw_rate=5.0, max_abs_heading=2 * math.pi,
+                       max_heading_jump=math.radians(15))
+    still = Received("imu")
+    for i in range(100):  # a standing robot's constant stream is fine
+        still = admit(still, ImuReading(0.02 * i, 0.3, 0.0), bounds)
+    assert still.rejected == 0
+    r = Received("imu")
+    for i in range(100):  # the compass turns at 0.5 rad/s, the gyro repeats 0.0
+        r = admit(r, ImuReading(0.02 * i, 0.01 * i, 0.0), bounds)
+    first = 100 - r.rejected  # accepted until the two are 15 deg (0.26 rad) apart
+    assert 25 <= first <= 28 and "from the gyro's prediction" in r.last_error

@@ -56,6 +56,7 @@ def admit(r: Received, message: object, bounds: SensorBounds | None) -> Received
         except Implausible as err:
             return replace(reject(r, f"{r.channel}: {err}"),
                            reference=bounds.advance(ref, message))
+        return replace(r, message=message, reference=bounds.anchor(ref, message))
     return replace(r, message=message, reference=None)
 
 

@@ -43,6 +43,10 @@ class Bounds:
     def advance(self, reference: object, refused: object) -> object:
         return reference
 
+    def anchor(self, reference: object, accepted: object) -> object:
+        """The reference after ``accepted``: by default the accepted message (None)."""
+        return None
+
 
 @dataclass(frozen=True)
 class ScanBounds(Bounds):
@@ -108,6 +112,16 @@ class ImuBounds(Bounds):
             return reference
         return ImuReading(refused.stamp, math.remainder(self._carried(reference, refused),
                                                         2.0 * math.pi), refused.yaw_rate)
+
+    def anchor(self, reference: ImuReading | None, accepted: ImuReading) -> ImuReading | None:
+        """A gyro that repeats its reading to the bit (real gyro noise never does) is not
+        trusted to re-anchor the heading: the reference goes on by the gyro, so a stuck
+        gyro parts from a turning compass and is refused once they differ by
+        ``max_heading_jump``."""
+        if (reference is not None and accepted.stamp > reference.stamp
+                and accepted.yaw_rate == reference.yaw_rate):
+            return self.advance(reference, accepted)
+        return None
 
     def _carried(self, reference: ImuReading, reading: ImuReading) -> float:
         """``reference``'s heading carried to ``reading``'s stamp by the gyro (trapezoid)."""
