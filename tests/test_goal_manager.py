@@ -142,17 +142,17 @@ def test_a_road_estimate_that_misses_a_small_bend_is_not_followed(world) -> None
                        odometry=_odo(h_old), imu_heading=None)
     assert goal.mode == "road"
     past = _loc(prof, 412.0)
-    _, goal = gm.step(st, 10.0, location=past, road=_road(h_old, lateral=0.5),
+    _, goal = gm.step(st, 0.2, location=past, road=_road(h_old, lateral=0.5),
                       odometry=_odo(h_old), imu_heading=None)
     assert goal.mode == "route"
     direction = goal.map_heading + math.atan2(goal.goal[1], goal.goal[0])
     assert abs(wrap_angle(direction - h_new)) < math.radians(1.0)
-    _, goal = gm.step(st, 10.0, location=past, road=_road(h_new + math.radians(3.0)),
+    _, goal = gm.step(st, 0.2, location=past, road=_road(h_new + math.radians(3.0)),
                       odometry=_odo(h_old), imu_heading=None)
     assert goal.mode == "road"
     # map_agree_rad = 0 is §3.2.3 as written: the road estimate is followed.
     paper = GoalManager(prof, GoalManagerConfig(map_agree_rad=0.0))
-    _, goal = paper.step(st, 10.0, location=past, road=_road(h_old, lateral=0.5),
+    _, goal = paper.step(st, 0.2, location=past, road=_road(h_old, lateral=0.5),
                          odometry=_odo(h_old), imu_heading=None)
     assert goal.mode == "road"
 
@@ -206,3 +206,15 @@ def test_stops_by_dead_reckoning_when_the_location_turns_invalid_near_the_goal(r
     _, goal = gm.step(GoalState(next_turn=len(gm.turns)), 0.0, location=lost, road=_road(h),
                       odometry=odo(1e4), imu_heading=None)
     assert not goal.stop
+
+
+def test_a_road_estimate_from_an_old_frame_is_not_followed(route) -> None:
+    # A lost camera: road_heading keeps publishing the estimate of its last frame.
+    gm, cfg = GoalManager(route, GoalManagerConfig()), GoalManagerConfig()
+    h = route.point_at(20.0)[1]
+    road = RoadEstimate(10.0, h + 0.1, h + 0.1, 0.0, True)
+    _, fresh = gm.step(GoalState(), 10.5, location=_loc(route, 20.0), road=road,
+                       odometry=_odo(h), imu_heading=None)
+    _, old = gm.step(GoalState(), 10.0 + cfg.road_max_age_s + 0.1,
+                     location=_loc(route, 20.0), road=road, odometry=_odo(h), imu_heading=None)
+    assert fresh.mode == "road" and old.mode == "route"

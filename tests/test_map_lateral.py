@@ -106,7 +106,7 @@ def test_goal_manager_steers_and_centres_the_corridor_by_the_map_lateral(world) 
     gm, cfg = GoalManager(route, GoalManagerConfig()), GoalManagerConfig()
     h = route.point_at(20.0)[1]
     # The road lines' lock says centred (lateral 0); the map says 2 m left of the centre.
-    road = RoadEstimate(0.0, h, h, 0.0, True)
+    road = RoadEstimate(0.9, h, h, 0.0, True)
     lateral = MapLateral(0.9, 2.0, 0.0, 60, 20.0, True)
     _, goal = gm.step(GoalState(), 1.0, location=_loc(route, 20.0), road=road,
                       odometry=_odo(h), imu_heading=None, map_lateral=lateral)

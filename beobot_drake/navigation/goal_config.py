@@ -48,6 +48,10 @@ class GoalManagerConfig:
     # map-lateral offset, and while it holds a heading with neither road nor
     # location (a robot that knows neither must not drive at cruise speed).
     map_lateral_max_age_s: float = 1.0
+    # A road estimate whose newest frame is older than this is not followed: the
+    # road module keeps publishing its last estimate when the camera is lost
+    # (§3.2.3, end: without road recognition the robot goes by the map).
+    road_max_age_s: float = 1.0
     off_road_speed: float = 0.5
     lost_speed: float = 0.4
     map_half_width_m: float = 4.8

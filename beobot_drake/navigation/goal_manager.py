@@ -117,7 +117,7 @@ class GoalManager:
                 return state, self._goal(t, state.map_heading, state.turn_target,
                                          cfg.turn_speed, turning=True, mode="route")
 
-        usable_road = road if self._road_ok(road, state, loc) else None
+        usable_road = road if self._road_ok(road, state, loc, t) else None
         road_dir = self._road_direction(usable_road, loc, None, state.map_heading,
                                         state.turned_s)
         if abs(wrap_angle(road_dir - state.map_heading)) > cfg.realign_rad:
@@ -185,10 +185,12 @@ class GoalManager:
         return state
 
     def _road_ok(self, road: RoadEstimate | None, state: GoalState,
-                 loc: LocationEstimate | None) -> bool:
-        """A valid road estimate, not stale after a turn and, while localized, agreeing
-        with the map's direction near the location."""
+                 loc: LocationEstimate | None, t: float) -> bool:
+        """A valid road estimate from a frame at most ``road_max_age_s`` old, not stale
+        after a turn and, while localized, agreeing with the map's direction near the
+        location."""
         return (road is not None and road.valid
+                and t - road.stamp <= self.config.road_max_age_s
                 and abs(wrap_angle(road.road_direction - state.map_heading)) < _STALE_ROAD_RAD
                 and (loc is None or self._agrees_with_map(road, loc.s, state.turned_s)))
 
