@@ -1,6 +1,7 @@
 """``beobot`` command line: simulate, schedule, timing; bad input fails clearly."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import time
 import pytest
 
 from beobot_drake.cli import main
+from beobot_drake.termination import Terminated, raise_if_stopped, stop_signals_unwind
 
 REQUIRED_KEYS = {"route", "driver", "crowd", "seed", "sim_time_s", "wall_time_s", "rtf",
                  "distance_m", "avg_speed_mps", "collisions", "finished", "oracles"}
@@ -114,3 +116,18 @@ def test_simulate_refuses_an_out_that_is_a_file_before_running(tmp_path, capsys)
     assert time.monotonic() - start < 10  # before the world, training or the run
     assert f"output directory {out}: exists and is not a directory" in capsys.readouterr().err
     assert out.read_text() == "mine"
+
+
+@pytest.mark.parametrize("signum, raised", [(signal.SIGTERM, Terminated),
+                                            (signal.SIGINT, KeyboardInterrupt)])
+def test_a_stop_signal_swallowed_in_a_callback_is_raised_again(signum, raised) -> None:
+    # Drake may swallow an exception raised inside a Python callback; the loop asks again.
+    with stop_signals_unwind():
+        try:
+            os.kill(os.getpid(), signum)
+            time.sleep(0.5)
+        except (Terminated, KeyboardInterrupt):
+            pass  # what a swallowing caller does
+        with pytest.raises(raised):
+            raise_if_stopped()
+    raise_if_stopped()  # outside the block nothing is pending

@@ -64,6 +64,7 @@ from beobot_drake.output_dir import COMPLETE_MARKER, StagedOutput
 from beobot_drake.schedule import SCHEDULE_COLUMNS, schedule_rows
 from beobot_drake.systems.compute_pool import ComputePool
 from beobot_drake.systems.timed import TimedModule, attach_pool
+from beobot_drake.termination import raise_if_stopped
 from beobot_drake.timing_trace import TimingTrace
 from beobot_drake.world.loaded_world import load_world
 
@@ -181,6 +182,7 @@ def _advance(loop: Loop, scenario: Scenario, progress: bool) -> dict:
         while t < stop - 1e-9:
             t = min([t + CHUNK_S, stop, *(k.start for k in kidnaps if k.start > t + 1e-9)])
             sim.AdvanceTo(t)
+            raise_if_stopped()  # a signal swallowed inside a Drake callback
             for k in kidnaps:
                 if abs(k.start - t) <= 1e-9:
                     _kidnap(loop, sim, k)
