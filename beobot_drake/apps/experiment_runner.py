@@ -30,6 +30,7 @@ from beobot_drake.experiments.run_timing import trace_timing
 from beobot_drake.experiments.task import RunTask, TaskOutcome, TaskSpec
 from beobot_drake.experiments.task_key import task_key
 from beobot_drake.scenario_loading import load_scenario, scenario_dict
+from beobot_drake.source_fingerprint import package_fingerprint
 
 
 @dataclass(frozen=True)
@@ -51,11 +52,13 @@ class RunRecord:
 
 
 def project_version() -> str:
-    """The installed ``beobot-drake`` version (part of every task key)."""
+    """The installed ``beobot-drake`` version and the fingerprint of the code it runs
+    (part of every task key: a change to the code is a new run)."""
     try:
-        return importlib.metadata.version("beobot-drake")
+        version = importlib.metadata.version("beobot-drake")
     except importlib.metadata.PackageNotFoundError:
-        return "unknown"
+        version = "unknown"
+    return f"{version}+{package_fingerprint()[:12]}"
 
 
 def resolve(spec: TaskSpec, out: Path, scenario_file: str | None,
