@@ -1,7 +1,7 @@
 """Experiment task keys change with the code (a run cache never answers for other code)."""
 
 from beobot_drake.apps.experiment_runner import project_version
-from beobot_drake.source_fingerprint import package_fingerprint, source_fingerprint
+from beobot_drake.apps.source_fingerprint import package_fingerprint, source_fingerprint
 
 
 def test_the_fingerprint_follows_the_sources(tmp_path) -> None:

@@ -18,6 +18,7 @@ import yaml
 from tqdm import tqdm
 
 from beobot_drake.apps.executors import check_executor, run_tasks
+from beobot_drake.apps.source_fingerprint import package_fingerprint
 from beobot_drake.config import Scenario
 from beobot_drake.experiments.run_cache import (
     is_done,
@@ -30,7 +31,6 @@ from beobot_drake.experiments.run_timing import trace_timing
 from beobot_drake.experiments.task import RunTask, TaskOutcome, TaskSpec
 from beobot_drake.experiments.task_key import task_key
 from beobot_drake.scenario_loading import load_scenario, scenario_dict
-from beobot_drake.source_fingerprint import package_fingerprint
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 The key covers the scenario after every overlay (``scenario_dict``,
 serialized as JSON with sorted keys so field order never matters), the seed
 and the project version, which carries a fingerprint of the code
-(``source_fingerprint.py``: the package version alone outlives code
+(``apps/source_fingerprint.py``: the package version alone outlives code
 changes). Two commands asking for the same run share its folder, so a rerun
 or a second study skips what is already done.
 """
