@@ -95,10 +95,13 @@ def test_a_stop_signal_removes_the_partial_output_and_prints_one_line(tmp_path, 
          "--no-progress", "--out", str(out), "--set", "station.camera.enabled=false",
          "--set", "manual_driver.localize=false"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not list(tmp_path.glob(".run.partial-*")):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+    for _ in range(600):  # poll for the staging folder, at most 600 times
+        if list(tmp_path.glob(".run.partial-*")):
+            break
+        assert proc.poll() is None, proc.stderr.read()
         time.sleep(0.2)
+    else:
+        pytest.fail("simulate never created its staging folder")
     time.sleep(1.0)  # into the simulation loop
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
@@ -108,12 +111,17 @@ def test_a_stop_signal_removes_the_partial_output_and_prints_one_line(tmp_path, 
     assert list(tmp_path.iterdir()) == []
 
 
-def test_simulate_refuses_an_out_that_is_a_file_before_running(tmp_path, capsys):
+def test_simulate_refuses_an_out_that_is_a_file_before_running(tmp_path, capsys,
+                                                               monkeypatch):
     out = tmp_path / "out"
     out.write_text("mine")
-    start = time.monotonic()
+
+    def too_late(*args, **kwargs):
+        raise AssertionError("the world was loaded before --out was checked")
+
+    # Before the world, training or the run: loading the world would already be too late.
+    monkeypatch.setattr("beobot_drake.apps.simulate_job.load_world", too_late)
     assert main(["simulate", "--duration", "60", "--out", str(out)]) == 2
-    assert time.monotonic() - start < 10  # before the world, training or the run
     assert f"output directory {out}: exists and is not a directory" in capsys.readouterr().err
     assert out.read_text() == "mine"
 

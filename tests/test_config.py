@@ -5,7 +5,7 @@ import yaml
 
 from beobot_drake.config import Scenario
 from beobot_drake.diagrams.hardware_station import MakeHardwareStation
-from beobot_drake.hardware.hardware_config import HardwareConfig
+from beobot_drake.hardware.hardware_config import DEFAULT_LCM_URL, HardwareConfig
 from beobot_drake.scenario_loading import ScenarioError, load_scenario, scenario_dict
 from beobot_drake.strict_yaml import safe_load_unique
 
@@ -135,7 +135,7 @@ def test_drake_config_structs_take_overlays_and_round_trip(tmp_path):
 def test_the_hardware_bus_is_drake_lcm_params(tmp_path):
     s = load_scenario(None, ["hardware.lcm.lcm_url=memq://", "hardware.lcm.channel_suffix=_B"])
     assert (s.hardware.lcm.lcm_url, s.hardware.lcm.channel_suffix) == ("memq://", "_B")
-    assert HardwareConfig().lcm.lcm_url == "udpm://239.255.76.67:7667?ttl=0"
+    assert HardwareConfig().lcm.lcm_url == DEFAULT_LCM_URL
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(scenario_dict(s)))
     assert load_scenario(path).hardware.lcm.channel_suffix == "_B"

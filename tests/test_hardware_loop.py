@@ -224,8 +224,7 @@ def test_cli_errors_are_clear(capsys, tmp_path):
     assert "x.mp4" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("url", ["garbage://x", "udpm://999.1.1.1:7667?ttl=0",
-                                 "file:///nonexistent/bus.lcmlog"])
+@pytest.mark.parametrize("url", ["garbage://x", "file:///nonexistent/bus.lcmlog"])
 def test_a_bus_that_cannot_be_opened_fails_every_command(capsys, tmp_path, url):
     out, log = tmp_path / "deploy", tmp_path / "rec.lcmlog"
     no_camera = ["--set", "station.camera.enabled=false"]

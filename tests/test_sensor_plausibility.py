@@ -8,7 +8,7 @@ hardware loop runs on ``memq://`` with a constant brain command.
 """
 
 import math
-import time
+import tracemalloc
 import zlib
 
 import numpy as np
@@ -170,10 +170,14 @@ def test_a_zlib_bomb_frame_is_refused_before_it_inflates():
     msg = lcmt_image_array.decode(ImageArrayEncoder(320, 240, compress=True).encode(
         rgb, utime=10, seq=1))
     msg.images[0].data, msg.images[0].size = bomb, len(bomb)
-    start = time.perf_counter()
-    with pytest.raises(MessageRejected, match="inflate to more than the 230400 bytes"):
-        check_image_array(msg.encode(), "CAMERA", StationClock(), width=320, height=240)
-    assert time.perf_counter() - start < 0.5  # inflating it all took 4.8 s for 1 GB
+    tracemalloc.start()
+    try:
+        with pytest.raises(MessageRejected, match="inflate to more than the 230400 bytes"):
+            check_image_array(msg.encode(), "CAMERA", StationClock(), width=320, height=240)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 << 20  # bounded by the frame size, not the 256 MB it would inflate to
 
 
 def test_a_black_frame_is_refused_when_the_camera_declares_a_contrast():
