@@ -59,10 +59,9 @@ class MapLateralSystem(TimedModule):
         odom: Odometry | None = inputs["odometry"]
         if scan is None or odom is None or loc is None or not loc.valid:
             return None, None
-        if not loc.spread <= self._matcher.config.max_spread_m:
+        if not (loc.spread <= self._matcher.config.max_spread_m
+                and math.isfinite(odom.heading)):
             return None, None
         xy, direction = self._route.point_at(loc.s)
-        if not math.isfinite(odom.heading):
-            return None, None
         return self._matcher.estimate(scan, odom.heading, (float(xy[0]), float(xy[1])),
                                       float(direction)), None

@@ -12,6 +12,11 @@ import hashlib
 from collections.abc import Iterable
 from pathlib import Path
 
+import beobot_drake
+import beobot_drake.diagrams
+import beobot_drake.models
+import beobot_drake.systems
+
 SUFFIXES = (".py", ".yaml", ".sdf")
 
 
@@ -33,11 +38,6 @@ def source_fingerprint(roots: Iterable[str | Path]) -> str:
 def package_fingerprint() -> str:
     """``source_fingerprint`` of the imported ``beobot_drake`` package and its mapped
     subpackages (systems, diagrams and models live outside its folder in a checkout)."""
-    import beobot_drake
-    import beobot_drake.diagrams
-    import beobot_drake.models
-    import beobot_drake.systems
-
     roots = [*beobot_drake.__path__, *beobot_drake.systems.__path__,
              *beobot_drake.diagrams.__path__, *beobot_drake.models.__path__]
     return source_fingerprint(roots)

@@ -43,6 +43,7 @@ from beobot_drake.messages import LocationEstimate, Odometry, RoadEstimate
 from beobot_drake.navigation.goal_config import GoalManagerConfig
 from beobot_drake.navigation.map_lateral import MapLateral
 from beobot_drake.navigation.nav_goal import NavGoal
+from beobot_drake.perception.road.road_heading import lateral_correction
 from beobot_drake.world.topological_map import Intersection, Route, wrap_angle
 
 # After a turn the road filter still reports the old road for ~2 s (its 100
@@ -126,11 +127,12 @@ class GoalManager:
         if usable_road is not None:
             desired, mode = usable_road.heading, "road"
             if lateral is not None:
-                desired = _eq7(usable_road.road_direction, lateral, cfg.goal_distance_m)
+                desired = lateral_correction(usable_road.road_direction, lateral,
+                                             cfg.goal_distance_m)
         elif loc is not None:
             desired, mode = road_dir, "route"
             if lateral is not None:
-                desired = _eq7(road_dir, lateral, cfg.goal_distance_m)
+                desired = lateral_correction(road_dir, lateral, cfg.goal_distance_m)
         else:
             desired, mode = state.hold_heading, "heading_hold"
         speed = cfg.cruise_speed if mode != "heading_hold" else min(cfg.cruise_speed,
@@ -232,9 +234,3 @@ class GoalManager:
         return NavGoal(stamp=t, map_heading=float(map_heading), goal=(f, lat),
                        speed=float(speed), stop=stop, turning=turning, mode=mode,
                        corridor=corridor)
-
-
-def _eq7(road_direction: float, lateral: float, long_g_m: float) -> float:
-    """Eq. 7 (§3.2.1) with the map-lateral offset: theta_road = theta_psi + atan(delta /
-    long(g)), delta = -lateral (the route centre's offset from the robot)."""
-    return float(road_direction + math.atan(-lateral / long_g_m))
